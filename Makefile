@@ -1,0 +1,24 @@
+# Two entry points, each installs what it needs (see README):
+#   make train   - the main job (papermill nbs/train.ipynb) on the embedded synthetic benchmark
+#   make test    - nbdev_test on every notebook (one pytest case each) + the pytest suite
+VENV ?= .venv
+ABLATION ?= full
+RUN ?= runs/default
+
+$(VENV)/.installed: settings.ini setup.py
+	python3 -m venv $(VENV)
+	$(VENV)/bin/pip install -q torch==2.13.0
+	$(VENV)/bin/pip install -q -e ".[dev]"
+	$(VENV)/bin/python -m ipykernel install --sys-prefix --name python3 >/dev/null
+	touch $@
+
+setup: $(VENV)/.installed
+
+train: setup
+	mkdir -p $(RUN)
+	$(VENV)/bin/papermill nbs/train.ipynb $(RUN)/train.ipynb -p ablation $(ABLATION) -p out_dir $(RUN)
+
+test: setup
+	$(VENV)/bin/pytest tests -q -rA --durations=0
+
+.PHONY: setup train test

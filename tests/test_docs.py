@@ -1,0 +1,29 @@
+"""The README's equation table must name functions that exist, and cover every equation (1)-(16)."""
+import importlib, re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+def table_rows():
+    rows = {}
+    for line in (ROOT / 'README.md').read_text().splitlines():
+        m = re.match(r'^\| \((\d+)\) \|(.*)$', line)
+        if m: rows[int(m.group(1))] = m.group(2)
+    return rows
+
+def test_every_equation_has_a_row():
+    assert sorted(table_rows()) == list(range(1, 17))
+
+def test_every_named_function_exists():
+    missing = []
+    for eq, row in table_rows().items():
+        assert 'planned' not in row.lower(), f'Eq. ({eq}) is still planned'
+        for mod, name in re.findall(r'`(\w+)\.(\w+)', row):
+            m = importlib.import_module(f'depthpose_nb.{mod}')
+            if not callable(getattr(m, name, None)): missing.append(f'({eq}) {mod}.{name}')
+    assert not missing, f'README names functions that do not exist: {missing}'
+
+def test_notebooks_named_in_table_exist():
+    for eq, row in table_rows().items():
+        for nb in re.findall(r'`(\d\d_\w+)`', row):
+            assert (ROOT / 'nbs' / f'{nb}.ipynb').exists(), f'Eq. ({eq}): nbs/{nb}.ipynb missing'

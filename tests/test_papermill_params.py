@@ -1,0 +1,37 @@
+"""papermill `-p` values must reach the tagged `parameters` cell of nbs/train.ipynb (nbdev_clean must not strip the tag),
+and bad parameters must fail with a message listing what is valid."""
+import json, subprocess, sys
+from pathlib import Path
+import nbformat, pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+NB = ROOT / 'nbs' / 'train.ipynb'
+
+def test_parameters_cell_is_tagged():
+    nb = nbformat.read(NB, as_version=4)
+    tagged = [c for c in nb.cells if 'parameters' in c.metadata.get('tags', [])]
+    assert len(tagged) == 1, 'train.ipynb needs exactly one cell tagged "parameters"'
+    assert 'ablation =' in tagged[0].source and 'smoke =' in tagged[0].source
+
+def run_pm(tmp_path, *params):
+    args = [str(BIN / 'papermill'), str(NB), str(tmp_path / 'out.ipynb'), '--cwd', str(ROOT), '-k', 'python3']
+    for k, v in params: args += ['-p', k, str(v)]
+    return subprocess.run(args, capture_output=True, text=True, cwd=ROOT)
+
+def test_p_values_reach_the_run(tmp_path):
+    out = tmp_path / 'run'
+    r = run_pm(tmp_path, ('smoke', True), ('ablation', 'l3d_log'), ('seed', 7), ('out_dir', out),
+               ('data_path', tmp_path / 'data' / 'synthetic'))
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    cfg = json.loads((out / 'config.json').read_text())
+    assert cfg['config']['ablation'] == 'l3d_log' and cfg['config']['seed'] == 7 and cfg['config']['smoke'] is True
+    assert cfg['ablation']['terms']['l3d'] == 'log' and cfg['ablation']['terms']['ep'] is False
+    m = json.loads((out / 'metrics.json').read_text())
+    assert 'abs_rel' in m['final']['mean']
+
+def test_unknown_ablation_fails_and_lists_valid(tmp_path):
+    r = run_pm(tmp_path, ('smoke', True), ('ablation', 'no_such_row'), ('out_dir', tmp_path / 'run'))
+    assert r.returncode != 0
+    text = r.stdout + r.stderr
+    assert 'no_such_row' in text and 'l3d_log_ep_lr_sub' in text
