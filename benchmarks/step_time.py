@@ -1,0 +1,82 @@
+"""Train-step time of every Table III preset relative to `baseline`, and the cost of the ICP search and of Eq. (13).
+
+    .venv/bin/python benchmarks/step_time.py --height 192 --width 640 --batch-size 4 --steps 6 --out runs/bench/step_time.json
+
+Each preset trains fresh networks on the same batch of the synthetic benchmark (rendered into --data-path if missing) for
+--steps steps after --warmup steps; the median step time is reported. Alternating presets alternate depth and pose steps,
+so their median covers both kinds (an even --steps gives each half). Numbers depend on the machine: the JSON records it.
+"""
+import argparse, json, os, platform, statistics, sys, time
+from pathlib import Path
+import torch
+
+from depthpose_nb import training, networks, icp, epipolar, geometry, photometric
+
+
+def timed(fn, n):
+    ts = []
+    for _ in range(n):
+        t = time.perf_counter(); fn(); ts.append(time.perf_counter() - t)
+    return statistics.median(ts), ts
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument('--height', type=int, default=192); p.add_argument('--width', type=int, default=640)
+    p.add_argument('--batch-size', type=int, default=4); p.add_argument('--steps', type=int, default=6)
+    p.add_argument('--warmup', type=int, default=2); p.add_argument('--device', default='auto')
+    p.add_argument('--presets', nargs='*', default=list(training.ABLATIONS))
+    p.add_argument('--data-path', default='data/bench_synthetic'); p.add_argument('--out', default='runs/bench/step_time.json')
+    a = p.parse_args(argv)
+    dev = training.resolve_device(a.device)
+    cfg0 = training.validate(dict(ablation='baseline', height=a.height, width=a.width, batch_size=a.batch_size,
+                                  data_path=a.data_path, train_sequences=('00',), progress=False))
+    from depthpose_nb import synthetic
+    synthetic.render_benchmark(a.data_path, height=192, width=640, n_train=1, train_frames=12, test_frames=12, progress=False)
+    train_ds, _ = training.prepare_data(cfg0)
+    batch = torch.utils.data.default_collate([train_ds[i] for i in range(a.batch_size)])
+    batch = training._to(batch, dev)
+    sync = torch.cuda.synchronize if dev.type == 'cuda' else (lambda: None)
+    res = dict(machine=dict(platform=platform.platform(), processor=platform.processor(), torch=torch.__version__,
+                            threads=torch.get_num_threads(), device=str(dev)),
+               settings=vars(a), presets={})
+    for name in a.presets:
+        cfg = training.validate({**training.asdict(cfg0), 'ablation': name})
+        torch.manual_seed(0)
+        dn, pn = training.build_models(cfg, dev)
+        opts = dict(depth=torch.optim.Adam(dn.parameters(), cfg.lr), pose=torch.optim.Adam(pn.parameters(), cfg.lr))
+        state = dict(step=0)
+        def one():
+            which = training.networks_to_train(state['step'], 0, training.policy_of(cfg))
+            training.train_step(batch, dn, pn, opts, cfg, which); sync(); state['step'] += 1
+        timed(one, a.warmup)
+        med, ts = timed(one, a.steps)
+        res['presets'][name] = dict(median_s=med, times_s=ts)
+        print(f"{name:20s} {med:7.3f} s/step", flush=True)
+    base = res['presets'].get('baseline', {}).get('median_s')
+    if base:
+        for v in res['presets'].values(): v['relative_to_baseline'] = v['median_s'] / base
+    # The two costly parts in isolation, on the batch's GT-free network depth (random init is fine for timing).
+    B, S, H, W = a.batch_size, 2, a.height, a.width
+    with torch.no_grad():
+        depth = torch.rand(B * S, 1, H, W, device=dev) * 30 + 2
+        K = batch['K'][:1].expand(B * S, 3, 3).contiguous(); iK = batch['inv_K'][:1].expand(B * S, 3, 3).contiguous()
+        T = geometry.pose_vec_to_mat(torch.tensor([[0., 0.01, 0., 0., 0., 1.]], device=dev).expand(B * S, 6))
+        c = training.TrainConfig()
+        med, _ = timed(lambda: (icp.icp_correspondences(depth, depth, T, K, iK, iters=c.icp_iters, radius=c.icp_radius), sync()), 3)
+        res['icp_per_step_s'] = med
+        grid = geometry.pixel_grid(H, W, device=dev).expand(B * S, 2, H, W)
+        pix, z = geometry.reproject(depth, T, K, iK)
+        ok = geometry.in_image_mask(pix, H, W)
+        E = epipolar.epipolar_matrix(grid, pix, ok, num_samples=c.lowrank_samples)
+        res['eq13_per_step_s'], _ = timed(lambda: (epipolar.subspace_loss(E, lam=c.sub_lambda), sync()), 20)
+        E1 = E[:1].double()
+        res['eq13_direct_NxN_one_pair_s'], _ = timed(lambda: epipolar.subspace_loss_direct(E1, lam=c.sub_lambda), 3)
+        res['eq13_9x9_one_pair_s'], _ = timed(lambda: epipolar.subspace_loss(E1, lam=c.sub_lambda), 20)
+    print(json.dumps({k: v for k, v in res.items() if k != 'presets'}, indent=1, default=str))
+    out = Path(a.out); out.parent.mkdir(parents=True, exist_ok=True); out.write_text(json.dumps(res, indent=1, default=str))
+    print(f"wrote {out}")
+
+
+if __name__ == '__main__':
+    main()
