@@ -2,8 +2,8 @@
 
     .venv/bin/python benchmarks/step_time.py --height 192 --width 640 --batch-size 4 --steps 6 --out runs/bench/step_time.json
 
-Each preset trains fresh networks on the same batch of the synthetic benchmark (rendered into --data-path if missing) for
---steps steps after --warmup steps; the median step time is reported. Alternating presets alternate depth and pose steps,
+Each preset trains fresh networks on the same batch of the synthetic benchmark (--data-path) for
+--steps steps after --warmup steps; the median step time is reported. The default benchmark is rendered if missing. Alternating presets alternate depth and pose steps,
 so their median covers both kinds (an even --steps gives each half). Numbers depend on the machine: the JSON records it.
 """
 import argparse, json, os, platform, statistics, sys, time
@@ -26,13 +26,11 @@ def main(argv=None):
     p.add_argument('--batch-size', type=int, default=4); p.add_argument('--steps', type=int, default=6)
     p.add_argument('--warmup', type=int, default=2); p.add_argument('--device', default='auto')
     p.add_argument('--presets', nargs='*', default=list(training.ABLATIONS))
-    p.add_argument('--data-path', default='data/bench_synthetic'); p.add_argument('--out', default='runs/bench/step_time.json')
+    p.add_argument('--data-path', default='data/synthetic'); p.add_argument('--out', default='runs/bench/step_time.json')
     a = p.parse_args(argv)
     dev = training.resolve_device(a.device)
     cfg0 = training.validate(dict(ablation='baseline', height=a.height, width=a.width, batch_size=a.batch_size,
                                   data_path=a.data_path, train_sequences=('00',), progress=False))
-    from depthpose_nb import synthetic
-    synthetic.render_benchmark(a.data_path, height=192, width=640, n_train=1, train_frames=12, test_frames=12, progress=False)
     train_ds, _ = training.prepare_data(cfg0)
     batch = torch.utils.data.default_collate([train_ds[i] for i in range(a.batch_size)])
     batch = training._to(batch, dev)
