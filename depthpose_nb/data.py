@@ -14,8 +14,8 @@ from kornia.color import rgb_to_hsv, hsv_to_rgb
 
 # %% auto #0
 __all__ = ['MAKE_HINT', 'MissingDataError', 'read_calib_file', 'read_kitti_poses', 'read_image', 'read_depth_png',
-           'read_mask_png', 'resize_image', 'resize_nearest', 'relative_pose', 'color_jitter', 'flip_intrinsics',
-           'flip_pose', 'OdometrySnippets', 'write_toy_sequence', 'seed_worker', 'make_loader']
+           'read_mask_png', 'resize_image', 'resize_nearest', 'scale_intrinsics_np', 'relative_pose', 'color_jitter',
+           'flip_intrinsics', 'flip_pose', 'OdometrySnippets', 'write_toy_sequence', 'seed_worker', 'make_loader']
 
 # %% ../nbs/05_data.ipynb #4afae8ea
 MAKE_HINT = ("generate the synthetic benchmark with `python data_scripts/make_synthetic.py --root ROOT`, "
@@ -28,8 +28,9 @@ def _missing(path, what, hint=MAKE_HINT):
     return MissingDataError(f"{what} not found: '{path}'. To fix: {hint}.")
 
 # %% ../nbs/05_data.ipynb #71369586
-def read_calib_file(path) -> dict:
-    "Helper: parse a KITTI calib file (`NAME: floats` per line) into `{name: float64 (n,) array}`."
+def read_calib_file(path, keep_text: bool = False) -> dict:
+    """Helper: parse a KITTI calib file (`NAME: floats` per line) into `{name: float64 (n,) array}`.
+    `keep_text=True` keeps a non-numeric value (KITTI raw's `calib_time: ...`) as a stripped `str` instead of raising."""
     path = Path(path)
     if not path.is_file(): raise _missing(path, "calibration file")
     out = {}
@@ -40,7 +41,9 @@ def read_calib_file(path) -> dict:
             raise ValueError(f"{path}:{i}: expected 'NAME: numbers', got {line!r}; fix or regenerate the calibration file")
         try: out[key.strip()] = np.array([float(v) for v in vals.split()], dtype=np.float64)
         except ValueError:
-            raise ValueError(f"{path}:{i}: non-numeric value in {line!r}; fix or regenerate the calibration file") from None
+            if not keep_text:
+                raise ValueError(f"{path}:{i}: non-numeric value in {line!r}; fix or regenerate the calibration file") from None
+            out[key.strip()] = vals.strip()
     return out
 
 # %% ../nbs/05_data.ipynb #959858da
@@ -105,9 +108,13 @@ def resize_nearest(img: np.ndarray, height: int, width: int) -> np.ndarray:
     c = np.minimum(((np.arange(width) + 0.5) * W0 / width).astype(int), W0 - 1)
     return img[r][:, c].copy()
 
-def _scale_K(K, sx, sy):
-    "Helper: scale a (3,3) K for a resize by (sx, sy): f' = s f, c' = s (c + 0.5) - 0.5."
-    K = np.array(K, dtype=np.float64); S = np.diag([sx, sy, 1.])
+def scale_intrinsics_np(K, sx: float, sy: float) -> np.ndarray:
+    """Helper: `(3,3)` float64 K (pixels) of an image resized by `(sx, sy)` = (new W / old W, new H / old H), pixel-centre
+    rule `fx' = sx fx, cx' = sx (cx + 0.5) - 0.5` (same in y): the numpy twin of `geometry.scale_intrinsics`."""
+    K = np.array(K, dtype=np.float64)
+    if K.shape != (3, 3): raise ValueError(f"K must be (3, 3), got {K.shape}; pass one camera matrix")
+    if not (sx > 0 and sy > 0): raise ValueError(f"scale factors must be positive, got sx={sx}, sy={sy}")
+    S = np.diag([sx, sy, 1.])
     K = S @ K; K[0, 2] += 0.5 * sx - 0.5; K[1, 2] += 0.5 * sy - 0.5
     return K
 
@@ -241,7 +248,7 @@ class OdometrySnippets(Dataset):
         aug = self.draw_augmentation(index)
         imgs = np.stack([self._frame(s, t + f) for f in self.frame_ids])            # (F,H,W,3)
         (H0, W0), H, W = info['size'], self.height, self.width
-        K = _scale_K(info['K'], W / W0, H / H0)
+        K = scale_intrinsics_np(info['K'], W / W0, H / H0)
         Tw = info['poses']
         poses = np.stack([relative_pose(Tw[t], Tw[t + f], info['T_c_0']) for f in self.frame_ids])
         gt = {}

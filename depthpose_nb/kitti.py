@@ -10,43 +10,23 @@ import numpy as np
 import cv2
 import torch
 from torch.utils.data import Dataset
+from .data import read_calib_file, scale_intrinsics_np
 
 # %% auto #0
 __all__ = ['SIDE_TO_CAM', 'OXTS_FIELDS', 'KITTI_ODOMETRY_FRAMES', 'MAKE3D_DEPTH_SHAPE', 'MAKE3D_IMAGE_ROWS', 'MAKE3D_DEPTH_ROWS',
            'KITTI_S3', 'MONODEPTH2_RAW', 'KITTI_ARCHIVE_LIST_URL', 'MONODEPTH2_SPLITS', 'KITTI_RAW_DRIVES',
            'KITTI_RAW_APPROX_BYTES', 'KITTI_DEPTH_ANNOTATED', 'KITTI_ODOMETRY_ARCHIVES', 'MAKE3D_ARCHIVES',
-           'CITYSCAPES_ARCHIVES', 'read_calib_txt', 'read_raw_calib', 'raw_intrinsics', 'raw_image_size',
-           'scale_intrinsics_np', 'normalise_intrinsics', 'denormalise_intrinsics', 'write_raw_calib',
-           'points_for_pixels', 'default_fixture_image', 'write_raw_drive', 'read_velodyne_bin', 'velodyne_projection',
-           'velodyne_to_depth', 'read_split', 'write_split', 'raw_file', 'annotated_depth_file', 'check_split',
-           'read_annotated_depth', 'export_gt_depths', 'load_gt_depths', 'KittiRawSnippets', 'read_oxts', 'oxts_speeds',
-           'image_differences', 'filter_static_frames', 'drive_entries', 'check_odometry_root',
-           'write_odometry_sequence', 'read_cityscapes_camera', 'cityscapes_frames', 'CityscapesSequences',
-           'make3d_crop_rows', 'read_make3d_depth', 'read_make3d_image', 'make3d_pairs', 'make3d_metrics',
-           'evaluate_make3d', 'kitti_raw_archive_urls', 'parse_url_list', 'format_bytes', 'DownloadError',
-           'remote_size', 'download_file', 'check_disk_space', 'archive_members_size', 'verify_archive',
-           'extract_archive', 'archive_state', 'prepare_archive', 'png_to_jpeg', 'convert_images_to_jpeg',
-           'jpeg_sampling_factors']
-
-# %% ../nbs/11_kitti.ipynb #df360ef0
-def read_calib_txt(path) -> dict:
-    """helper: parse a KITTI calibration text file of `key: v1 v2 ...` lines.
-
-    Returns {key: float64 array (flat)} for numeric lines and {key: str} for text lines (e.g. `calib_time`).
-    Raises FileNotFoundError naming the file when it is missing, ValueError for a line without `:`."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"KITTI calibration file not found: {path}. KITTI raw keeps one calibration per date in "
-                                f"ROOT/DATE/ (extract DATE_calib.zip there); KITTI odometry has sequences/NN/calib.txt.")
-    out = {}
-    for n, line in enumerate(path.read_text().splitlines(), 1):
-        if not line.strip(): continue
-        if ':' not in line:
-            raise ValueError(f"{path}:{n}: expected 'key: values', got {line!r}; is this a KITTI calibration file?")
-        key, val = line.split(':', 1)
-        try: out[key.strip()] = np.array([float(x) for x in val.split()], dtype=np.float64)
-        except ValueError: out[key.strip()] = val.strip()
-    return out
+           'CITYSCAPES_ARCHIVES', 'read_raw_calib', 'raw_intrinsics', 'raw_image_size', 'normalise_intrinsics',
+           'denormalise_intrinsics', 'write_raw_calib', 'points_for_pixels', 'default_fixture_image', 'write_raw_drive',
+           'read_velodyne_bin', 'velodyne_projection', 'velodyne_to_depth', 'read_split', 'write_split', 'raw_file',
+           'annotated_depth_file', 'check_split', 'read_annotated_depth', 'export_gt_depths', 'load_gt_depths',
+           'KittiRawSnippets', 'read_oxts', 'oxts_speeds', 'image_differences', 'filter_static_frames', 'drive_entries',
+           'check_odometry_root', 'write_odometry_sequence', 'read_cityscapes_camera', 'cityscapes_frames',
+           'CityscapesSequences', 'make3d_crop_rows', 'read_make3d_depth', 'read_make3d_image', 'make3d_pairs',
+           'make3d_metrics', 'evaluate_make3d', 'kitti_raw_archive_urls', 'parse_url_list', 'format_bytes',
+           'DownloadError', 'remote_size', 'download_file', 'check_disk_space', 'archive_members_size',
+           'verify_archive', 'extract_archive', 'archive_state', 'prepare_archive', 'png_to_jpeg',
+           'convert_images_to_jpeg', 'jpeg_sampling_factors']
 
 # %% ../nbs/11_kitti.ipynb #1110113b
 def _need(d, key, n, path):
@@ -68,7 +48,11 @@ def read_raw_calib(date_dir) -> dict:
         raise FileNotFoundError(f"KITTI raw date folder not found: {date_dir} (expected ROOT/DATE with "
                                 f"calib_cam_to_cam.txt and calib_velo_to_cam.txt, e.g. ROOT/2011_09_26).")
     f_cam, f_velo = date_dir / 'calib_cam_to_cam.txt', date_dir / 'calib_velo_to_cam.txt'
-    cam, velo = read_calib_txt(f_cam), read_calib_txt(f_velo)
+    for f in (f_cam, f_velo):
+        if not f.is_file():
+            raise FileNotFoundError(f"KITTI raw calibration file not found: {f}. KITTI raw keeps one calibration per date "
+                                    f"in ROOT/DATE/ (extract DATE_calib.zip there).")
+    cam, velo = read_calib_file(f_cam, keep_text=True), read_calib_file(f_velo, keep_text=True)
     calib = {'date_dir': str(date_dir)}
     for c in range(4):
         required = c in (0, 2, 3)
@@ -100,16 +84,6 @@ def raw_image_size(date_dir, cam=2) -> tuple:
     """helper: (height, width) in pixels of rectified camera `cam` (from `S_rect_0cam`, which stores width, height)."""
     w, h = _calib(date_dir)[f'S_rect_0{cam}']
     return int(round(h)), int(round(w))
-
-def scale_intrinsics_np(K, sx, sy) -> np.ndarray:
-    """helper: K (3,3) of an image resized by (sx, sy), pixel-centre rule `fx' = sx fx, cx' = sx (cx + 0.5) - 0.5`
-    (same in y; numpy twin of `geometry.scale_intrinsics`)."""
-    K = np.array(K, dtype=np.float64)
-    if K.shape != (3, 3): raise ValueError(f"K must be (3, 3), got {K.shape}")
-    out = K.copy()
-    out[0, 0], out[0, 1], out[0, 2] = sx * K[0, 0], sx * K[0, 1], sx * (K[0, 2] + 0.5) - 0.5
-    out[1, 1], out[1, 2] = sy * K[1, 1], sy * (K[1, 2] + 0.5) - 0.5
-    return out
 
 def normalise_intrinsics(K, height, width) -> np.ndarray:
     """helper: resolution-free intrinsics (3,3): `fx/W, fy/H, (cx + 0.5)/W, (cy + 0.5)/H` of a (height, width) image."""
@@ -559,7 +533,7 @@ def check_odometry_root(root, sequences=tuple(KITTI_ODOMETRY_FRAMES), expect_pub
         if not n_img == n_t == n_p:
             raise ValueError(f"sequence {s}: {n_img} images in {sd_ / 'image_2'}, {n_t} lines in times.txt, {n_p} poses in "
                              f"{root / 'poses' / f'{s}.txt'}; an archive is incompletely extracted")
-        cal = read_calib_txt(sd_ / 'calib.txt')
+        cal = read_calib_file(sd_ / 'calib.txt', keep_text=True)
         if not isinstance(cal.get('P2'), np.ndarray) or cal['P2'].size != 12:
             raise ValueError(f"{sd_ / 'calib.txt'}: no 'P2:' line with 12 numbers")
         if expect_published and s in KITTI_ODOMETRY_FRAMES and n_img != KITTI_ODOMETRY_FRAMES[s]:

@@ -8,8 +8,8 @@ __all__ = ['GENERATOR_VERSION', 'TEXTURE_NAMES', 'POSTERS', 'KIND_BUILDING', 'KI
            'fast_malloc', 'StreetPath', 'make_path', 'rotation_ypr', 'Trajectory', 'make_trajectory', 'box_axes',
            'Scene', 'make_scene', 'movers_at', 'scene_boxes_at', 'check_intrinsics', 'kitti_K', 'ray_directions',
            'box_screen_rects', 'cast_rays', 'band_coverage', 'pulse_coverage', 'surface_footprint', 'contact_shadow',
-           'render_frame', 'write_kitti_poses', 'read_kitti_poses', 'write_calib', 'read_calib', 'write_frame',
-           'read_frame', 'missing_frames', 'sequence_specs', 'build_sequence', 'relative_to_first', 'prepare_sequence',
+           'render_frame', 'write_kitti_poses', 'write_calib', 'read_calib', 'write_frame', 'read_frame',
+           'missing_frames', 'sequence_specs', 'build_sequence', 'relative_to_first', 'prepare_sequence',
            'render_frames', 'write_sequence', 'sequence_complete', 'benchmark_params', 'check_manifest',
            'render_benchmark']
 
@@ -526,8 +526,11 @@ def check_intrinsics(K, H, W):
     return K
 
 def kitti_K(H, W):
-    "KITTI intrinsics (helper, as geometry.kitti_intrinsics) for an H x W image: fx = 0.58 W, cx = 0.5 W - 0.5, fy = 1.92 H, cy = 0.5 H - 0.5."
-    return np.array([[0.58 * W, 0, 0.5 * W - 0.5], [0, 1.92 * H, 0.5 * H - 0.5], [0, 0, 1]])
+    """KITTI intrinsics (helper) for an H x W image as a (3, 3) float64 numpy array: `geometry.kitti_intrinsics` in float64
+    (fx = 0.58 W, cx = 0.5 W - 0.5, fy = 1.92 H, cy = 0.5 H - 0.5)."""
+    import torch                                             # lazy: importing the numpy renderer does not load torch
+    from depthpose_nb.geometry import kitti_intrinsics
+    return kitti_intrinsics(H, W, dtype=torch.float64).numpy()
 
 def ray_directions(T_w_cam, K, H, W):
     """World directions of the pixel-centre rays (helper): d = R K^-1 [u, v, 1] (camera z component 1, so the ray
@@ -957,14 +960,6 @@ def write_kitti_poses(path, poses):
     if poses.ndim != 3 or poses.shape[1:] != (4, 4): raise ValueError(f'poses must be (N, 4, 4), got {poses.shape}')
     text = ''.join(' '.join(f'{v:.12e}' for v in P[:3].ravel()) + '\n' for P in poses)
     _atomic_write(path, text.encode())
-
-def read_kitti_poses(path):
-    "Read a KITTI odometry poses file (helper) -> (N, 4, 4) float64 camera-to-world (last row 0 0 0 1)."
-    rows = np.loadtxt(path, dtype=np.float64, ndmin=2)
-    if rows.shape[1] != 12: raise ValueError(f'{path}: expected 12 numbers per line, got {rows.shape[1]}')
-    T = np.tile(np.eye(4), (len(rows), 1, 1))
-    T[:, :3] = rows.reshape(-1, 3, 4)
-    return T
 
 # %% ../nbs/04_synthetic.ipynb #ef3f0b82
 def write_calib(path, K):
