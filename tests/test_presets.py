@@ -1,0 +1,20 @@
+"""Every Table III preset trains in smoke mode and records the terms it ran with (issue: all nine presets run)."""
+import json
+import pytest
+from depthpose_nb import training
+
+@pytest.mark.parametrize('name', list(training.ABLATIONS))
+def test_preset_smoke_run(name, tmp_path_factory):
+    data = tmp_path_factory.getbasetemp() / 'data' / 'synthetic'          # shared tiny benchmark (rendered once)
+    out = tmp_path_factory.mktemp(name)
+    cfg = training.smoke_config(training.validate(dict(ablation=name, smoke=True, out_dir=str(out), data_path=str(data),
+                                                       progress=False, eval_frames=3)))
+    res = training.train(cfg)
+    rec = json.loads((out / 'config.json').read_text())
+    assert rec['ablation']['terms'] == training.get_ablation(name).terms()
+    assert rec['ablation']['policy_in_force'] == training.get_ablation(name).policy
+    trained = res['history'][-1]['train']                                   # per-epoch means of the terms computed
+    ab = training.get_ablation(name)
+    for term, on in (('l3d', ab.l3d is not None), ('ep', ab.ep), ('lr', ab.lr), ('sub', ab.sub)):
+        assert (term in trained) == on, f'{name}: term {term} computed={term in trained}, expected {on}'
+    assert res['final']['mean']['abs_rel'] > 0
