@@ -8,10 +8,9 @@ __all__ = ['GENERATOR_VERSION', 'TEXTURE_NAMES', 'POSTERS', 'KIND_BUILDING', 'KI
            'fast_malloc', 'StreetPath', 'make_path', 'rotation_ypr', 'Trajectory', 'make_trajectory', 'box_axes',
            'Scene', 'make_scene', 'movers_at', 'scene_boxes_at', 'check_intrinsics', 'kitti_K', 'ray_directions',
            'box_screen_rects', 'cast_rays', 'band_coverage', 'pulse_coverage', 'surface_footprint', 'contact_shadow',
-           'render_frame', 'write_kitti_poses', 'write_calib', 'read_calib', 'write_frame', 'read_frame',
-           'missing_frames', 'sequence_specs', 'build_sequence', 'relative_to_first', 'prepare_sequence',
-           'render_frames', 'write_sequence', 'sequence_complete', 'benchmark_params', 'check_manifest',
-           'render_benchmark']
+           'render_frame', 'write_kitti_poses', 'write_calib', 'write_frame', 'read_frame', 'missing_frames',
+           'sequence_specs', 'build_sequence', 'relative_to_first', 'prepare_sequence', 'render_frames',
+           'write_sequence', 'sequence_complete', 'benchmark_params', 'check_manifest', 'render_benchmark']
 
 # %% ../nbs/04_synthetic.ipynb #0516f673
 import json, os, math, shutil, time
@@ -968,17 +967,6 @@ def write_calib(path, K):
     Tr = np.concatenate([np.eye(3), np.zeros((3, 1))], 1)
     line = lambda name, M: f'{name}: ' + ' '.join(f'{v:.12e}' for v in M.ravel()) + '\n'
     _atomic_write(path, ''.join(line(f'P{i}', P) for i in range(4)).encode() + line('Tr', Tr).encode())
-
-def read_calib(path):
-    "Read a KITTI calib.txt (helper) -> dict name -> (3, 4) float64 (e.g. `read_calib(p)['P2'][:, :3]` is K of image_2)."
-    out = {}
-    for line in Path(path).read_text().splitlines():
-        if ':' not in line: continue
-        name, vals = line.split(':', 1)
-        v = np.array(vals.split(), np.float64)
-        if v.size != 12: raise ValueError(f'{path}: {name} has {v.size} numbers, expected 12')
-        out[name.strip()] = v.reshape(3, 4)
-    return out
 
 # %% ../nbs/04_synthetic.ipynb #a9bee16a
 def _atomic_write(path, data):
