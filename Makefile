@@ -2,7 +2,7 @@
 #   make train   - the main job (papermill nbs/train.ipynb) on the embedded synthetic benchmark
 #   make test    - nbdev_test on every notebook (one pytest case each) + the pytest suite
 VENV ?= .venv
-ABLATION ?= baseline
+ABLATION ?= full
 RUN ?= runs/default
 
 $(VENV)/.installed: settings.ini setup.py

@@ -299,10 +299,11 @@ def _run_sequence(depth_net, pose_net, ds, post_process=False, depth_range=(0.1,
             if depth_net is not None:
                 depths += list(predict_depth_batch(depth_net, imgs[:, 0], post_process, *depth_range)[:, 0].double().cpu().numpy())
             if pose_net is not None:
-                vec = pose_net(imgs[:, 1], imgs[:, 0])                          # target t+1, source t: T_{t <- t+1}
+                vec = pose_net(imgs[:, 0], imgs[:, 1])          # the ordered pair (t, t+1): T_{t -> t+1} (training.pose_from_net)
                 if not torch.is_tensor(vec) or vec.shape != (imgs.shape[0], 6):
                     raise ValueError(f"pose_net must return (B, 6) pose vectors, got {getattr(vec, 'shape', type(vec))}")
-                rel.append(geometry.pose_vec_to_mat(vec.double()).cpu().numpy())   # float64: arccos in r_err amplifies float32 noise
+                # T_{t <- t+1} = inverse; float64: arccos in r_err amplifies float32 noise
+                rel.append(geometry.invert_pose(geometry.pose_vec_to_mat(vec.double())).cpu().numpy())
             last = imgs[-1:, 1]
         if depth_net is not None:
             depths.append(predict_depth_batch(depth_net, last, post_process, *depth_range)[0, 0].double().cpu().numpy())

@@ -393,8 +393,10 @@ POSE_KINDS = ('cnn', 'resnet')
 
 class PoseNet(nn.Module):
     """Paper Sec. IV-B pose network interface. kind='cnn': the paper's `PoseCNN`; kind='resnet': `ResNetPoseNet`
-    (num_layers, weights apply). forward(target (B,3,H,W), source (B,3,H,W), float32 in [0,1]) -> (B,6)
-    pose vector [axis-angle (rad), translation] of T mapping target-camera points to the source frame, x0.01."""
+    (num_layers, weights apply). forward(first (B,3,H,W), second (B,3,H,W), float32 in [0,1]) -> (B,6)
+    pose vector [axis-angle (rad), translation] of T_{first->second}, mapping first-camera points into the second
+    camera, x0.01. Training and evaluation pass temporally ordered pairs, first = the earlier frame
+    (`training.pose_from_net`, `training.predict_poses`)."""
     def __init__(self, kind: str = 'cnn', num_layers: int = 18, weights=None):
         super().__init__()
         if kind not in POSE_KINDS:
@@ -405,8 +407,8 @@ class PoseNet(nn.Module):
         self.kind = kind
         self.net = PoseCNN(2) if kind == 'cnn' else ResNetPoseNet(num_layers, weights, 2)
 
-    def forward(self, target: torch.Tensor, source: torch.Tensor) -> torch.Tensor:
-        check_images(target, 'target'); check_images(source, 'source')
-        if target.shape != source.shape:
-            raise ValueError(f"target {tuple(target.shape)} and source {tuple(source.shape)} must have the same shape")
-        return self.net(torch.cat([target, source], 1))[:, 0]
+    def forward(self, first: torch.Tensor, second: torch.Tensor) -> torch.Tensor:
+        check_images(first, 'first'); check_images(second, 'second')
+        if first.shape != second.shape:
+            raise ValueError(f"first {tuple(first.shape)} and second {tuple(second.shape)} images must have the same shape")
+        return self.net(torch.cat([first, second], 1))[:, 0]

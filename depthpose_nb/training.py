@@ -18,8 +18,8 @@ from .data import OdometrySnippets
 # %% auto #0
 __all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'SMOKE', 'DEPTH_TERMS', 'POSE_TERMS', 'CKPT_FORMAT', 'ODOM_TRAIN',
            'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate', 'smoke_config', 'policy_of',
-           'resolve_device', 'networks_to_train', 'predict_poses', 'depth_pyramid', 'compute_terms', 'combine',
-           'train_step', 'architecture', 'rng_state', 'set_rng_state', 'save_checkpoint', 'load_checkpoint',
+           'resolve_device', 'networks_to_train', 'pose_from_net', 'predict_poses', 'depth_pyramid', 'compute_terms',
+           'combine', 'train_step', 'architecture', 'rng_state', 'set_rng_state', 'save_checkpoint', 'load_checkpoint',
            'benchmark_settings', 'prepare_data', 'predict_depth', 'evaluate', 'build_models', 'run_config_record',
            'batches_per_epoch', 'dry_run', 'train']
 
@@ -107,7 +107,7 @@ class TrainConfig:
     alternate_schedule: str = 'step'     # 'step': alternate every step | 'k_steps' | 'epoch'
     alternate_every: int = 1             # k for 'k_steps'
     warmup_steps: int = 0                # first steps: baseline objective, joint (0 = the paper: all terms from the start)
-    source_depth_grad: bool = False
+    source_depth_grad: bool = True       # Eq. (6) also trains through the source depths (False: detached; biased, see below)
     l3d_norm: str = 'l1'
     icp_iters: int = 2
     icp_radius: int = 2
@@ -206,11 +206,22 @@ def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step'
     return ('depth',) if phase % 2 == 0 else ('pose',)
 
 # %% ../nbs/10_training.ipynb #4e407979
-def predict_poses(pose_net, images_aug):
-    "Helper: pose vectors `(B,S,6)` and matrices `(B,S,4,4)` of T (target -> source s) for the frames 1..F-1 of `(B,F,3,H,W)`."
-    vecs = torch.stack([pose_net(images_aug[:, 0], images_aug[:, f]) for f in range(1, images_aug.shape[1])], 1)
-    B, S = vecs.shape[:2]
-    return vecs, geometry.pose_vec_to_mat(vecs.reshape(B * S, 6)).reshape(B, S, 4, 4)
+def pose_from_net(pose_net, earlier, later) -> torch.Tensor:
+    """Helper: T_{earlier->later} `(B,4,4)` (maps camera-`earlier` points into camera `later`) from the pose
+    net run on the temporally ordered pair `earlier, later` (each `(B,3,H,W)` in [0,1]); the net sees no other order."""
+    return geometry.pose_vec_to_mat(pose_net(earlier, later).reshape(-1, 6))
+
+def predict_poses(pose_net, images_aug, frame_ids=(0, -1, 1)) -> torch.Tensor:
+    """Helper: T_{t->s} `(B,S,4,4)` for the sources 1..F-1 of `images_aug (B,F,3,H,W)`, whose frame offsets relative to
+    the target (frame 0) are `frame_ids`. A later source: `pose_from_net(target, source)`; an earlier one: the inverse of
+    `pose_from_net(source, target)`."""
+    if len(frame_ids) != images_aug.shape[1] or frame_ids[0] != 0 or 0 in frame_ids[1:]:
+        raise ValueError(f"frame_ids must be the target 0 then one non-zero offset per source image; got {frame_ids} for "
+                         f"{images_aug.shape[1]} frames")
+    tgt = images_aug[:, 0]
+    Ts = [pose_from_net(pose_net, tgt, images_aug[:, f]) if fid > 0 else
+          geometry.invert_pose(pose_from_net(pose_net, images_aug[:, f], tgt)) for f, fid in enumerate(frame_ids) if f]
+    return torch.stack(Ts, 1)
 
 def depth_pyramid(disps, height, width, min_depth, max_depth):
     "Helper: each `(B,1,h,w)` sigmoid disparity upsampled (bilinear) to `(height, width)` and mapped to depth (m)."
@@ -234,7 +245,7 @@ def compute_terms(batch: dict, depth_net, pose_net, ab: Ablation, cfg: TrainConf
     S = Fn - 1
     target, sources = imgs[:, 0], imgs[:, 1:]
     disps = depth_net(imgs_aug[:, 0])[:cfg.num_scales]
-    _, Ts = predict_poses(pose_net, imgs_aug)                                # (B,S,4,4)
+    Ts = predict_poses(pose_net, imgs_aug, cfg.frame_ids)                     # (B,S,4,4) T_{t->s}
     depths = depth_pyramid(disps, H, W, cfg.min_depth, cfg.max_depth)
     Kr, iKr = K[:, None].expand(B, S, 3, 3).reshape(B * S, 3, 3), inv_K[:, None].expand(B, S, 3, 3).reshape(B * S, 3, 3)
     Tf, src_f = Ts.reshape(B * S, 4, 4), sources.reshape(B * S, 3, H, W)
@@ -451,9 +462,8 @@ def evaluate(depth_net, pose_net, tests: dict, cfg: TrainConfig, device, max_fra
             if 'depth_gt' in item:
                 gt = item['depth_gt'][0].numpy()
                 preds.append(evaluation.resize_prediction(depth[0, 0].double().cpu().numpy(), *gt.shape)); gts.append(gt)
-            # pose of frame i+1 relative to frame i: T maps points of frame i+1 (target) into frame i (source)
-            vec = pose_net(img[:, 1], img[:, 0])
-            rel.append(geometry.pose_vec_to_mat(vec)[0].double().cpu().numpy())
+            # T_{i+1 -> i}: maps points of frame i+1 (target) into frame i (source); the net sees the ordered pair (i, i+1)
+            rel.append(geometry.invert_pose(pose_from_net(pose_net, img[:, 0], img[:, 1]))[0].double().cpu().numpy())
         r = evaluation.evaluate_depth(gts, preds, max_depth=cfg.eval_max_depth) if gts else {}
         info = ds.info[name]                                   # camera-2 (image_2) poses from the pose-file camera's
         gt_w = info['poses'][:n + 1] @ np.linalg.inv(info['T_c_0'])
