@@ -47,11 +47,7 @@ def _load_state(path):
     except Exception as e:
         raise ValueError(f"{path} is not a depthpose_nb checkpoint: torch.load failed ({type(e).__name__}: {str(e)[:160]}). "
                          "Pass RUN/checkpoints/last.pt or epoch_NN.pt written by depthpose_nb.training") from None
-    fmt = state.get('format') if isinstance(state, dict) else None
-    if fmt != training.CKPT_FORMAT:
-        got = f"format {fmt!r}" if isinstance(state, dict) else f"a {type(state).__name__}"
-        raise ValueError(f"{path} is not a depthpose_nb checkpoint (expected a dict with format {training.CKPT_FORMAT!r}, "
-                         f"got {got}). Pass RUN/checkpoints/last.pt or epoch_NN.pt written by depthpose_nb.training")
+    training.check_checkpoint_format(state, path)
     missing = [k for k in ('depth_net', 'pose_net', 'architecture') if k not in state]
     if missing: raise ValueError(f"checkpoint {path} lacks {missing}; it is incomplete: use another checkpoint of the run")
     return state

@@ -16,12 +16,12 @@ from . import geometry, photometric, networks, consistency3d, icp, epipolar, eva
 from .data import OdometrySnippets
 
 # %% auto #0
-__all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'SMOKE', 'DEPTH_TERMS', 'POSE_TERMS', 'CKPT_FORMAT', 'ODOM_TRAIN',
-           'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate', 'smoke_config', 'policy_of',
-           'resolve_device', 'networks_to_train', 'pose_from_net', 'predict_poses', 'depth_pyramid', 'compute_terms',
-           'combine', 'train_step', 'architecture', 'rng_state', 'set_rng_state', 'save_checkpoint', 'load_checkpoint',
-           'benchmark_settings', 'prepare_data', 'predict_depth', 'evaluate', 'build_models', 'run_config_record',
-           'batches_per_epoch', 'dry_run', 'train']
+__all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'SMOKE', 'DEPTH_TERMS', 'POSE_TERMS', 'CKPT_FORMAT',
+           'OLD_CKPT_FORMATS', 'ODOM_TRAIN', 'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate',
+           'smoke_config', 'policy_of', 'resolve_device', 'networks_to_train', 'pose_from_net', 'predict_poses',
+           'depth_pyramid', 'compute_terms', 'combine', 'train_step', 'check_checkpoint_format', 'architecture',
+           'rng_state', 'set_rng_state', 'save_checkpoint', 'load_checkpoint', 'benchmark_settings', 'prepare_data',
+           'predict_depth', 'evaluate', 'build_models', 'run_config_record', 'batches_per_epoch', 'dry_run', 'train']
 
 # %% ../nbs/10_training.ipynb #5308158f
 @dataclass(frozen=True)
@@ -339,7 +339,21 @@ def train_step(batch, depth_net, pose_net, optimizers: dict, cfg: TrainConfig, t
     return out
 
 # %% ../nbs/10_training.ipynb #ef927eab
-CKPT_FORMAT = 'depthpose_nb/1'
+CKPT_FORMAT = 'depthpose_nb/2'   # 2: the pose net is given temporally ordered pairs ("Which pair the pose network sees")
+OLD_CKPT_FORMATS = {'depthpose_nb/1': "its pose network was trained on (target, source) pairs, before the switch to temporally "
+                    "ordered pairs, so its poses would be misread (its depth network alone is still usable by loading "
+                    "state['depth_net'] by hand)"}
+
+def check_checkpoint_format(state, path):
+    "Helper: a clear error unless `state` (a loaded checkpoint) has this version's `CKPT_FORMAT`."
+    fmt = state.get('format') if isinstance(state, dict) else None
+    if fmt in OLD_CKPT_FORMATS:
+        raise ValueError(f"checkpoint {path} has the older format {fmt!r}: {OLD_CKPT_FORMATS[fmt]}. Retrain it with this "
+                         "version (another out_dir, or resume=False)")
+    if fmt != CKPT_FORMAT:
+        got = f"format {fmt!r}" if isinstance(state, dict) else f"a {type(state).__name__}"
+        raise ValueError(f"{path} is not a depthpose_nb checkpoint (expected a dict with format {CKPT_FORMAT!r}, got {got}); "
+                         "pass RUN/checkpoints/last.pt or epoch_NN.pt written by depthpose_nb.training, or another out_dir")
 
 def architecture(cfg: TrainConfig) -> dict:
     "Helper: the fields that define the networks' shapes (a checkpoint must match them)."
@@ -377,9 +391,7 @@ def load_checkpoint(path, cfg, depth_net, pose_net, optimizers=None, schedulers=
     except Exception as e:
         raise ValueError(f"cannot read checkpoint {path}: {e}. It is corrupt or not a depthpose_nb checkpoint; "
                          "delete it to start afresh, or point out_dir elsewhere") from e
-    if not isinstance(state, dict) or state.get('format') != CKPT_FORMAT:
-        raise ValueError(f"{path} is not a depthpose_nb checkpoint (format {CKPT_FORMAT}); pass a checkpoint written by "
-                         "depthpose_nb.training, or another out_dir")
+    check_checkpoint_format(state, path)
     if state['architecture'] != architecture(cfg):
         raise ValueError(f"checkpoint {path} was trained with architecture {state['architecture']} but this run asks for "
                          f"{architecture(cfg)}; use the same depth_layers/pose_net/num_scales, another out_dir, or resume=False")
