@@ -188,6 +188,13 @@ class _EvalMode:
     def __exit__(self, *exc): [n.train(w) for n, w in zip(self.nets, self.was)]
 
 # %% ../nbs/12_evaluate.ipynb #4d331b84
+def _image_ext(root, entries, img_ext=None) -> str:
+    "Helper: `img_ext` when given, else '.jpg' when the first split entry exists only as JPEG (`prepare_kitti_raw.py --jpeg`), else '.png'."
+    if img_ext is not None: return img_ext
+    f, i, s = entries[0]
+    jpeg_only = not kitti.raw_file(root, f, i, s).is_file() and kitti.raw_file(root, f, i, s, img_ext='.jpg').is_file()
+    return '.jpg' if jpeg_only else '.png'
+
 def _eigen_caps(depth_net, kitti_root, gt_depths_path=None, height=192, width=640, caps=(80.,), post_process=False,
                 split='eigen', min_depth=1e-3, batch_size=8, device=None, img_ext=None, depth_range=(0.1, 100.),
                 max_images=0, num_workers=0, progress=False) -> dict:
@@ -196,11 +203,7 @@ def _eigen_caps(depth_net, kitti_root, gt_depths_path=None, height=192, width=64
     entries = kitti.read_split(split_file)
     n_split = len(entries)
     if max_images: entries = entries[:max_images]
-    if img_ext is None:
-        f, i, s = entries[0]
-        img_ext = '.jpg' if (not kitti.raw_file(root, f, i, s).is_file()
-                             and kitti.raw_file(root, f, i, s, img_ext='.jpg').is_file()) else '.png'
-    ds = kitti.KittiRawSnippets(root, entries, height, width, frame_ids=(0,), img_ext=img_ext)
+    ds = kitti.KittiRawSnippets(root, entries, height, width, frame_ids=(0,), img_ext=_image_ext(root, entries, img_ext))
     dev, per = _device_of(depth_net, device), {float(c): [] for c in caps}
     with np.load(gt_file) as z, _EvalMode(depth_net):
         keys = sorted(k for k in z.files if k.startswith('depth_'))
@@ -585,7 +588,8 @@ def sample_inputs(dataset, data_path, height, width, n: int = 3, sequences=None,
     elif dataset == 'kitti':
         root, split_file, gt_file = resolve_eigen_files(data_path, split, gt_depths)
         entries = kitti.read_split(split_file); idx = pick(len(entries))
-        ds = kitti.KittiRawSnippets(root, [entries[i] for i in idx], height, width, frame_ids=(0,))
+        ds = kitti.KittiRawSnippets(root, [entries[i] for i in idx], height, width, frame_ids=(0,),
+                                    img_ext=_image_ext(root, entries))
         with np.load(gt_file) as z:
             keys = sorted(k for k in z.files if k.startswith('depth_'))
             for j, i in enumerate(idx):
@@ -673,12 +677,13 @@ def run_evaluation(checkpoint, dataset: str, data_path, gt_depths=None, max_dept
     res['meta'].update(seconds=time.time() - t0, date=datetime.datetime.now().isoformat(timespec='seconds'),
                        versions=dict(depthpose_nb=depthpose_nb.__version__, torch=torch.__version__))
     if out_dir is not None:
+        write_results(res, out_dir)                    # first: a failing figure must not lose the metrics
         if figures and dataset != 'kitti_odom':
             f = plots / 'predictions.png'; f.parent.mkdir(parents=True, exist_ok=True)
             prediction_figure(depth_net, sample_inputs(dataset, data_path, H, W, 3, sequences, split, gt_depths),
                               post_process, dr).savefig(f, dpi=90)
             res['meta']['predictions_figure'] = str(f)
-        write_results(res, out_dir)
+            write_results(res, out_dir)                # again, now naming the figure
     return res
 
 # %% ../nbs/12_evaluate.ipynb #9a2d18a5
