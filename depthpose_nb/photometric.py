@@ -8,8 +8,8 @@ import torch
 import torch.nn.functional as F
 
 # %% auto #0
-__all__ = ['ssim', 'ssim_dissimilarity', 'photometric_error', 'min_over_sources', 'photometric_loss', 'edge_aware_smoothness',
-           'smoothness_weight', 'disp_to_depth', 'depth_to_disp']
+__all__ = ['ssim', 'ssim_dissimilarity', 'photometric_error', 'min_over_sources', 'identity_errors', 'photometric_loss',
+           'edge_aware_smoothness', 'smoothness_weight', 'disp_to_depth', 'depth_to_disp']
 
 # %% ../nbs/02_photometric.ipynb #9bb2eda1
 def _check_image_pair(x, y, names=('x', 'y')):
@@ -102,14 +102,21 @@ def _check_sources(name, t, target):
                          "stack the source frames with torch.stack(list, dim=1).")
 
 # %% ../nbs/02_photometric.ipynb #ffb63ff6
+def identity_errors(target, sources, alpha=0.85):
+    "Helper: the auto-mask's identity errors: photometric error (Eq. 4) of each unwarped source `(B,S,C,H,W)` against `target (B,C,H,W)` -> `(B,S,H,W)`."
+    _check_sources('sources', sources, target)
+    return _errors_per_source(target, sources, alpha)
+
 def photometric_loss(target, warped, sources=None, automask=True, noise=1e-5, generator=None,
-                     valid=None, reduction='monodepth2', alpha=0.85, invalid_error=10.0):
+                     valid=None, reduction='monodepth2', alpha=0.85, invalid_error=10.0, identity=None):
     """Eq. (3) with the auto-mask mu: per-pixel minimum photometric error over the warped sources.
 
     target: (B,C,H,W) I_t in [0, 1]; warped: (B,S,C,H,W) reconstructions I_{s->t}; sources: (B,S,C,H,W) the
     unwarped I_s (needed when automask=True: identity reprojection, its errors get noise*randn to break ties,
     drawn from `generator`). valid: optional (B,S,1,H,W) bool/float, 1 = the warped pixel lies in the source
     image; invalid errors become `invalid_error`. reduction: 'monodepth2' | 'mean' | 'masked_mean' (see text).
+    identity: optional (B,S,H,W) errors of the unwarped sources, `identity_errors(target, sources, alpha)`, to reuse
+    across scales (they do not depend on the prediction); the noise is still drawn here.
     Returns (loss: 0-dim tensor, per_pixel: (B,1,H,W) min over warped sources, mask: (B,1,H,W) float32 {0, 1},
     1 where a (valid) warped source beats every identity error)."""
     _check_image_pair(target, target, ('target', 'target'))
@@ -134,7 +141,7 @@ def photometric_loss(target, warped, sources=None, automask=True, noise=1e-5, ge
         if sources is None:
             raise ValueError("automask=True needs the unwarped `sources` (B,S,C,H,W); pass them or automask=False.")
         _check_sources('sources', sources, target)
-        ident = _errors_per_source(target, sources, alpha)
+        ident = identity_errors(target, sources, alpha) if identity is None else identity
         if noise > 0:
             ident = ident + noise * torch.randn(ident.shape, generator=generator, device=ident.device,
                                                 dtype=ident.dtype)

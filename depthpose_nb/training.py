@@ -250,11 +250,13 @@ def compute_terms(batch: dict, depth_net, pose_net, ab: Ablation, cfg: TrainConf
     Kr, iKr = K[:, None].expand(B, S, 3, 3).reshape(B * S, 3, 3), inv_K[:, None].expand(B, S, 3, 3).reshape(B * S, 3, 3)
     Tf, src_f = Ts.reshape(B * S, 4, 4), sources.reshape(B * S, 3, H, W)
     terms, ph, smooth = {}, 0., 0.
+    ident = photometric.identity_errors(target, sources)                     # the auto-mask's, the same at every scale
     for k, (disp, depth) in enumerate(zip(disps, depths)):
         d_rep = depth[:, None].expand(B, S, 1, H, W).reshape(B * S, 1, H, W)
         warped, valid = geometry.warp_image(src_f, d_rep, Tf, Kr, iKr)
         loss_k, _, mask_k = photometric.photometric_loss(target, warped.reshape(B, S, 3, H, W), sources, automask=True,
-                                                         generator=generator, valid=valid.reshape(B, S, 1, H, W))
+                                                         generator=generator, valid=valid.reshape(B, S, 1, H, W),
+                                                         identity=ident)
         ph = ph + loss_k / len(disps)
         img_k = target if disp.shape[-2:] == (H, W) else F.interpolate(target, disp.shape[-2:], mode='area')
         smooth = smooth + photometric.edge_aware_smoothness(disp, img_k) / 2 ** k / len(disps)
@@ -262,7 +264,8 @@ def compute_terms(batch: dict, depth_net, pose_net, ab: Ablation, cfg: TrainConf
     terms.update(ph=ph, smooth=smooth, mask_frac=mask0.mean().detach())
     depth_t = depths[0]
     if ab.needs_source_depth:
-        ctx = torch.enable_grad() if (cfg.source_depth_grad and torch.is_grad_enabled()) else torch.no_grad()
+        grad = cfg.source_depth_grad and ab.l3d is not None and torch.is_grad_enabled()   # ICP only sees detached depth
+        ctx = torch.enable_grad() if grad else torch.no_grad()
         with ctx:
             d_src = depth_net(imgs_aug[:, 1:].reshape(B * S, 3, H, W))[0]
             depth_s = photometric.disp_to_depth(d_src, cfg.min_depth, cfg.max_depth)[1].reshape(B, S, 1, H, W)
@@ -305,7 +308,7 @@ class _Frozen:
     """Helper: run `net` forward only, without an autograd graph. BatchNorm keeps using *batch* statistics (train mode),
     exactly as in the steps that train the net, but its running statistics are restored afterwards, so nothing of the
     frozen net changes. (Eval mode instead would switch its BatchNorm to the running averages: a different function
-    from the one the other network was trained against; measured below, it ruins alternating training.)"""
+    from the one the other network was trained against; measured in "The two objectives", it ruins alternating training.)"""
     def __init__(self, net): self.net = net
     def __call__(self, *a, **k):
         with torch.no_grad(): return self.net(*a, **k)
@@ -323,6 +326,7 @@ def train_step(batch, depth_net, pose_net, optimizers: dict, cfg: TrainConfig, t
     terms of `ablation` (default `cfg.ablation`). Returns the unweighted terms (floats) and the loss that was minimised."""
     ab = get_ablation(ablation or cfg.ablation)
     which = 'joint' if len(train) == 2 else train[0]
+    if which == 'depth' and ab.ep: ab = dataclasses.replace(ab, ep=False)   # Eq. (16) has no L_ep: skip its ICP search
     nets = dict(depth=depth_net, pose=pose_net)
     with contextlib.ExitStack() as stack:                    # the net not in `train` runs forward only (see _Frozen)
         run = {n: net.train() if n in train else stack.enter_context(_Frozen(net)) for n, net in nets.items()}

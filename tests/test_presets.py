@@ -8,11 +8,15 @@ def test_preset_smoke_run(name, tmp_path_factory):
     data = tmp_path_factory.getbasetemp() / 'data' / 'synthetic'          # shared tiny benchmark (rendered once)
     out = tmp_path_factory.mktemp(name)
     cfg = training.smoke_config(training.validate(dict(ablation=name, smoke=True, out_dir=str(out), data_path=str(data),
-                                                       progress=False, eval_frames=3)))
+                                                       progress=False)))
     res = training.train(cfg)
     rec = json.loads((out / 'config.json').read_text())
-    assert rec['ablation']['terms'] == training.get_ablation(name).terms()
-    assert rec['ablation']['policy_in_force'] == training.get_ablation(name).policy
+    # what the Table III row's name says (written out here, independently of ABLATIONS)
+    terms = rec['ablation']['terms']
+    assert terms['l3d'] == ('plain' if name == 'l3d' else 'log' if name.startswith('l3d_log') or name == 'full' else None)
+    assert terms['ep'] == (name == 'full' or '_ep' in name or name == 'ep')
+    assert terms['lr'] == (name == 'full' or '_lr' in name) and terms['sub'] == (name == 'full' or name.endswith('_sub'))
+    assert rec['ablation']['policy_in_force'] == ('alternate' if name in ('baseline_alt', 'full') else 'joint')
     trained = res['history'][-1]['train']                                   # per-epoch means of the terms computed
     ab = training.get_ablation(name)
     for term, on in (('l3d', ab.l3d is not None), ('ep', ab.ep), ('lr', ab.lr), ('sub', ab.sub)):
