@@ -10,7 +10,7 @@ __all__ = ['GENERATOR_VERSION', 'TEXTURE_NAMES', 'POSTERS', 'KIND_BUILDING', 'KI
            'box_screen_rects', 'cast_rays', 'band_coverage', 'pulse_coverage', 'surface_footprint', 'contact_shadow',
            'render_frame', 'write_kitti_poses', 'write_calib', 'write_frame', 'read_frame', 'missing_frames',
            'sequence_specs', 'build_sequence', 'relative_to_first', 'prepare_sequence', 'render_frames',
-           'write_sequence', 'sequence_complete', 'benchmark_params', 'check_manifest', 'render_benchmark']
+           'sequence_complete', 'benchmark_params', 'check_manifest', 'render_benchmark']
 
 # %% ../nbs/04_synthetic.ipynb #0516f673
 import json, os, math, shutil, time
@@ -927,7 +927,8 @@ def render_frame(scene, T_w_cam, K, H, W, t=0.0, ss=1, filter_textures=True):
         if ss == 1:
             col, depth, moving = _render(scene, T, K, H, W, t)
         else:
-            Ks = K.copy(); Ks[:2] *= ss; Ks[:2, 2] = ss * (K[:2, 2] + 0.5) - 0.5    # geometry.scale_intrinsics convention
+            from depthpose_nb.data import scale_intrinsics_np                # the project's pixel-centre rule
+            Ks = scale_intrinsics_np(K, ss, ss)
             col, depth, moving = _render(scene, T, Ks, H * ss, W * ss, t)
             col = col.reshape(H, ss, W, ss, 3).mean((1, 3))
             c = ss // 2
@@ -997,13 +998,13 @@ def write_frame(seq_dir, i, rgb, depth, moving):
 
 # %% ../nbs/04_synthetic.ipynb #bb979df3
 def read_frame(seq_dir, i):
-    "Read frame i of a sequence folder (helper) -> (rgb (H, W, 3) uint8, depth (H, W) float32 metres (0 invalid), moving (H, W) bool)."
+    """Read frame i of a sequence folder (helper) -> (rgb (H, W, 3) uint8, depth (H, W) float32 metres (0 invalid), moving
+    (H, W) bool), with the dataset's own readers (`data.read_image`, `read_depth_png`, `read_mask_png`): what the tests read
+    back is what the training loader reads."""
+    from depthpose_nb.data import read_image, read_depth_png, read_mask_png
     seq_dir, name = Path(seq_dir), f'{i:06d}.png'
-    rgb = cv2.imread(str(seq_dir / 'image_2' / name), cv2.IMREAD_COLOR)
-    depth = cv2.imread(str(seq_dir / 'depth_2' / name), cv2.IMREAD_UNCHANGED)
-    mov = cv2.imread(str(seq_dir / 'moving_2' / name), cv2.IMREAD_UNCHANGED)
-    if rgb is None or depth is None or mov is None: raise FileNotFoundError(f'frame {i} of {seq_dir} is incomplete')
-    return rgb[..., ::-1].copy(), depth.astype(np.float32) / 256, mov > 127
+    rgb = np.round(read_image(seq_dir / 'image_2' / name) * 255).astype(np.uint8)
+    return rgb, read_depth_png(seq_dir / 'depth_2' / name), read_mask_png(seq_dir / 'moving_2' / name) > 0
 
 def missing_frames(seq_dir, n_frames):
     "Indices of frames of a sequence folder that lack any of their image_2 / depth_2 / moving_2 files (helper)."
@@ -1064,17 +1065,6 @@ def render_frames(seq_dir, scene, K, H, W, frames, progress=False):
     for i in tqdm(frames, desc=Path(seq_dir).name, disable=not progress or not len(frames), leave=False):
         write_frame(seq_dir, i, *render_frame(scene, scene.traj.poses[i], K, H, W, t=i))
     return len(frames)
-
-# %% ../nbs/04_synthetic.ipynb #50d6aa34
-def write_sequence(root, seq_id, scene, K, H, W, frames=None, progress=True):
-    """Render and write one sequence in the KITTI odometry layout under `root` (helper): sequences/ID/{image_2, depth_2,
-    moving_2}/NNNNNN.png, sequences/ID/calib.txt (P0..P3 = K [I|0]), sequences/ID/times.txt (frame / fps) and
-    poses/ID.txt (T_w_cam, 12 floats a line). Renders `frames` (default: the frames with a missing file; every file is
-    written atomically, so an interrupted run resumes where it stopped). Returns the number of frames rendered."""
-    K = check_intrinsics(K, H, W)
-    seq_dir = prepare_sequence(root, seq_id, scene, K)
-    todo = missing_frames(seq_dir, len(scene.traj.s)) if frames is None else list(frames)
-    return render_frames(seq_dir, scene, K, H, W, todo, progress)
 
 # %% ../nbs/04_synthetic.ipynb #dca54318
 def sequence_complete(root, spec):
