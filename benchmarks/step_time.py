@@ -3,8 +3,10 @@
     .venv/bin/python benchmarks/step_time.py --height 192 --width 640 --batch-size 4 --steps 6 --out runs/bench/step_time.json
 
 Each preset trains fresh networks on the same batch of the synthetic benchmark (--data-path) for
---steps steps after --warmup steps; the median step time is reported. The default benchmark is rendered if missing. Alternating presets alternate depth and pose steps,
-so their median covers both kinds (an even --steps gives each half). Numbers depend on the machine: the JSON records it.
+--steps steps after --warmup steps; the median step time is reported. The default benchmark is rendered if missing. Alternating
+presets alternate depth and pose steps, whose times differ by ~2x: the median of such a two-peaked sample is not a typical
+step, so their `median_s` is the mean of the median depth step and the median pose step (the kinds alternate 1:1; both
+medians are recorded too). Numbers depend on the machine: the JSON records it.
 """
 import argparse, json, os, platform, statistics, sys, time
 from pathlib import Path
@@ -48,8 +50,15 @@ def main(argv=None):
             which = training.networks_to_train(state['step'], 0, training.policy_of(cfg))
             training.train_step(batch, dn, pn, opts, cfg, which); sync(); state['step'] += 1
         timed(one, a.warmup)
+        first = state['step']
         med, ts = timed(one, a.steps)
-        res['presets'][name] = dict(median_s=med, times_s=ts)
+        rec = dict(median_s=med, times_s=ts)
+        if training.policy_of(cfg) == 'alternate':
+            kinds = [training.networks_to_train(first + i, 0, 'alternate')[0] for i in range(len(ts))]
+            by = {k: statistics.median([t for t, kk in zip(ts, kinds) if kk == k]) for k in ('depth', 'pose') if k in kinds}
+            rec.update({f'median_{k}_step_s': v for k, v in by.items()}, median_s=statistics.mean(by.values()))
+        res['presets'][name] = rec
+        med = rec['median_s']
         print(f"{name:20s} {med:7.3f} s/step", flush=True)
     base = res['presets'].get('baseline', {}).get('median_s')
     if base:
