@@ -2,7 +2,8 @@
 
     .venv/bin/python benchmarks/step_time.py --height 192 --width 640 --batch-size 4 --steps 6 --out runs/bench/step_time.json
 
-Each preset trains fresh networks on the same batch of the synthetic benchmark (--data-path) for
+A preset may carry TrainConfig overrides, as in benchmarks/short_runs.py: `--presets baseline full full:source_depth_grad=False`
+times what Eq. (6)'s gradient through the source depths costs. Each preset trains fresh networks on the same batch of the synthetic benchmark (--data-path) for
 --steps steps after --warmup steps; the median step time is reported. The default benchmark is rendered if missing. Alternating
 presets alternate depth and pose steps, whose times differ by ~2x: the median of such a two-peaked sample is not a typical
 step, so their `median_s` is the mean of the median depth step and the median pose step (the kinds alternate 1:1; both
@@ -13,6 +14,9 @@ from pathlib import Path
 import torch
 
 from depthpose_nb import training, networks, icp, epipolar, geometry, photometric
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from short_runs import parse_run          # 'NAME' or 'NAME:field=value,...'
 
 
 def timed(fn, n):
@@ -27,12 +31,14 @@ def main(argv=None):
     p.add_argument('--height', type=int, default=192); p.add_argument('--width', type=int, default=640)
     p.add_argument('--batch-size', type=int, default=4); p.add_argument('--steps', type=int, default=6)
     p.add_argument('--warmup', type=int, default=2); p.add_argument('--device', default='auto')
+    p.add_argument('--precision', default='fp32', choices=training.PRECISIONS, help='TrainConfig.precision of every preset')
     p.add_argument('--presets', nargs='*', default=list(training.ABLATIONS))
     p.add_argument('--data-path', default='data/synthetic'); p.add_argument('--out', default='runs/bench/step_time.json')
     a = p.parse_args(argv)
+    specs = {name: parse_run(name) for name in a.presets}       # a bad preset fails now, before any work
     dev = training.resolve_device(a.device)
     cfg0 = training.validate(dict(ablation='baseline', height=a.height, width=a.width, batch_size=a.batch_size,
-                                  data_path=a.data_path, train_sequences=('00',), progress=False))
+                                  data_path=a.data_path, train_sequences=('00',), progress=False, precision=a.precision))
     train_ds, _ = training.prepare_data(cfg0)
     batch = torch.utils.data.default_collate([train_ds[i] for i in range(a.batch_size)])
     batch = training._to(batch, dev)
@@ -41,7 +47,8 @@ def main(argv=None):
                             threads=torch.get_num_threads(), device=str(dev)),
                settings=vars(a), presets={})
     for name in a.presets:
-        cfg = training.validate({**training.asdict(cfg0), 'ablation': name})
+        preset, over = specs[name]
+        cfg = training.validate({**training.asdict(cfg0), 'ablation': preset, **over})
         torch.manual_seed(0)
         dn, pn = training.build_models(cfg, dev)
         opts = dict(depth=torch.optim.Adam(dn.parameters(), cfg.lr), pose=torch.optim.Adam(pn.parameters(), cfg.lr))
@@ -70,7 +77,8 @@ def main(argv=None):
         K = batch['K'][:1].expand(B * S, 3, 3).contiguous(); iK = batch['inv_K'][:1].expand(B * S, 3, 3).contiguous()
         T = geometry.pose_vec_to_mat(torch.tensor([[0., 0.01, 0., 0., 0., 1.]], device=dev).expand(B * S, 6))
         c = training.TrainConfig()
-        med, _ = timed(lambda: (icp.icp_correspondences(depth, depth, T, K, iK, iters=c.icp_iters, radius=c.icp_radius), sync()), 3)
+        med, _ = timed(lambda: (icp.icp_correspondences(depth, depth, T, K, iK, iters=c.icp_iters, radius=c.icp_radius,
+                                                              subsample=c.icp_subsample), sync()), 3)
         res['icp_per_step_s'] = med
         grid = geometry.pixel_grid(H, W, device=dev).expand(B * S, 2, H, W)
         pix, z = geometry.reproject(depth, T, K, iK)

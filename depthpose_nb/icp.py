@@ -93,15 +93,19 @@ def nearest_neighbors_window(points_t_in_s, points_s, pix_s, radius=3, valid_s=N
         zero = torch.zeros_like(cu)
         base = (torch.where(ok, cv, zero).long() + p) * Wp + torch.where(ok, cu, zero).long() + p   # window centre, padded map
         q = points_t_in_s.detach().reshape(B, 3, N)
+        offsets = [dv * Wp + du for dv in range(-r, r + 1) for du in range(-r, r + 1)]    # row-major window order
         best_d2 = torch.full((B, N), math.inf, dtype=q.dtype, device=q.device)
-        best = torch.zeros(B, N, dtype=torch.long, device=q.device)
-        for dv in range(-r, r + 1):
-            for du in range(-r, r + 1):
-                idx = base + (dv * Wp + du)
-                d2 = ((src[:, 0].gather(1, idx) - q[:, 0]).square() + (src[:, 1].gather(1, idx) - q[:, 1]).square()
-                      + (src[:, 2].gather(1, idx) - q[:, 2]).square())
-                better = d2 < best_d2
-                best_d2, best = torch.where(better, d2, best_d2), torch.where(better, idx, best)
+        best_j = torch.zeros(B, N, dtype=torch.long, device=q.device)             # window position of the best so far
+        d2, diff, idx, better = torch.empty_like(best_d2), torch.empty_like(best_d2), torch.empty_like(base), torch.empty_like(ok)
+        for j, o in enumerate(offsets):                          # reused buffers: memory O(B N), not O(B N (2r+1)^2)
+            torch.add(base, o, out=idx)
+            torch.gather(src[:, 0], 1, idx, out=d2).sub_(q[:, 0]); d2.mul_(d2)
+            for k in (1, 2):
+                torch.gather(src[:, k], 1, idx, out=diff).sub_(q[:, k]); d2.addcmul_(diff, diff)
+            torch.lt(d2, best_d2, out=better)                    # strict: a tie keeps the earlier window position
+            torch.minimum(best_d2, d2, out=best_d2)
+            best_j.masked_fill_(better, j)
+        best = base + torch.tensor(offsets, device=q.device)[best_j]
         found = ok & (best_d2 < 1e30)
         pix = torch.stack([best % Wp - p, best // Wp - p], 1).to(q.dtype)
         pix = torch.where(found[:, None], pix, torch.zeros_like(pix))

@@ -16,7 +16,7 @@ from . import geometry, photometric, networks, consistency3d, icp, epipolar, eva
 from .data import OdometrySnippets
 
 # %% auto #0
-__all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'SMOKE', 'DEPTH_TERMS', 'POSE_TERMS', 'CKPT_FORMAT',
+__all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'PRECISIONS', 'SMOKE', 'DEPTH_TERMS', 'POSE_TERMS', 'CKPT_FORMAT',
            'OLD_CKPT_FORMATS', 'ODOM_TRAIN', 'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate',
            'smoke_config', 'policy_of', 'resolve_device', 'networks_to_train', 'pose_from_net', 'predict_poses',
            'depth_pyramid', 'compute_terms', 'combine', 'train_step', 'check_checkpoint_format', 'architecture',
@@ -111,6 +111,7 @@ class TrainConfig:
     l3d_norm: str = 'l1'
     icp_iters: int = 2
     icp_radius: int = 2
+    icp_subsample: int = 2               # ICP's pose-update iterations use every k-th target pixel; the final search uses all
     ep_kind: str = 'point_line'
     lowrank_samples: int = 2000          # pairs sampled for Eq. (12)/(13); 0 = all valid pixels
     sub_lambda: float = 0.05
@@ -126,10 +127,13 @@ class TrainConfig:
     split: str | None = None             # kitti: training split list (default DATA/splits/eigen_zhou/train_files.txt)
     img_ext: str = '.png'                # kitti: '.png' or '.jpg' (after data_scripts/prepare_kitti_raw.py --jpeg)
     progress: bool = True
+    channels_last: bool = True           # networks in channels-last memory layout (the same function; faster convolutions on CPU)
+    precision: str = 'fp32'              # 'fp32' | 'bf16': the networks run under bfloat16 autocast; losses and geometry stay float32
 
 # %% ../nbs/10_training.ipynb #3993af51
+PRECISIONS = ('fp32', 'bf16')
 _CHOICES = dict(dataset=DATASETS, pose_net=networks.POSE_KINDS, alternate_schedule=SCHEDULES,
-                l3d_norm=('l1', 'l2'), ep_kind=('point_line', 'symmetric', 'sampson', 'algebraic'))
+                l3d_norm=('l1', 'l2'), ep_kind=('point_line', 'symmetric', 'sampson', 'algebraic'), precision=PRECISIONS)
 
 def _check_type(name, value, typ):
     if typ is float and isinstance(value, int) and not isinstance(value, bool): return float(value)
@@ -158,7 +162,7 @@ def validate(cfg: TrainConfig | dict) -> TrainConfig:
     if c.policy is not None and c.policy not in POLICIES:
         raise ValueError(f"policy={c.policy!r} is not valid; choose None (the ablation's own), 'joint' or 'alternate'")
     networks.check_image_size(c.height, c.width)
-    for name in ('epochs', 'batch_size', 'num_scales', 'alternate_every', 'lr_step_epochs', 'eval_every'):
+    for name in ('epochs', 'batch_size', 'num_scales', 'alternate_every', 'lr_step_epochs', 'eval_every', 'icp_subsample'):
         if getattr(c, name) < 1: raise ValueError(f"{name} must be >= 1, got {getattr(c, name)}")
     for name in ('num_workers', 'steps_per_epoch', 'icp_iters', 'icp_radius', 'lowrank_samples', 'eval_frames', 'ckpt_every_steps',
                  'warmup_steps'):
@@ -231,6 +235,16 @@ def depth_pyramid(disps, height, width, min_depth, max_depth):
         out.append(photometric.disp_to_depth(up, min_depth, max_depth)[1])
     return out
 
+# %% ../nbs/10_training.ipynb #33f9769a
+class _Autocast:
+    "Helper: call `net` under bfloat16 autocast when `enabled` and hand back float32 outputs (a tensor or a list of them)."
+    def __init__(self, net, enabled: bool, device_type: str = 'cpu'): self.net, self.enabled, self.device_type = net, enabled, device_type
+    def __call__(self, *a, **k):
+        if not self.enabled: return self.net(*a, **k)
+        with torch.autocast(self.device_type, dtype=torch.bfloat16):
+            out = self.net(*a, **k)
+        return [o.float() for o in out] if isinstance(out, (list, tuple)) else out.float()
+
 # %% ../nbs/10_training.ipynb #f54b3f25
 def compute_terms(batch: dict, depth_net, pose_net, ab: Ablation, cfg: TrainConfig, generator=None) -> dict:
     """Every loss term of Eq. (15)/(16) for one batch (unweighted), and diagnostics.
@@ -244,6 +258,8 @@ def compute_terms(batch: dict, depth_net, pose_net, ab: Ablation, cfg: TrainConf
     B, Fn, _, H, W = imgs.shape
     S = Fn - 1
     target, sources = imgs[:, 0], imgs[:, 1:]
+    bf16 = cfg.precision == 'bf16'
+    depth_net, pose_net = _Autocast(depth_net, bf16, imgs.device.type), _Autocast(pose_net, bf16, imgs.device.type)
     disps = depth_net(imgs_aug[:, 0])[:cfg.num_scales]
     Ts = predict_poses(pose_net, imgs_aug, cfg.frame_ids)                     # (B,S,4,4) T_{t->s}
     depths = depth_pyramid(disps, H, W, cfg.min_depth, cfg.max_depth)
@@ -276,7 +292,8 @@ def compute_terms(batch: dict, depth_net, pose_net, ab: Ablation, cfg: TrainConf
         with torch.no_grad():
             corr = icp.icp_correspondences(depth_t.detach()[:, None].expand(B, S, 1, H, W).reshape(B * S, 1, H, W),
                                            depth_s.detach().reshape(B * S, 1, H, W), Tf.detach(), Kr, iKr,
-                                           iters=cfg.icp_iters, radius=cfg.icp_radius)
+                                           iters=cfg.icp_iters, radius=cfg.icp_radius,
+                                           subsample=cfg.icp_subsample)
         pix_icp = corr['pix_s'].reshape(B, S, 2, H, W)
         valid_icp = corr['valid'].reshape(B, S, 1, H, W) * mask0[:, None]
         terms['ep'] = epipolar.epipolar_loss(Ts, K, pix_icp, valid_icp, kind=cfg.ep_kind)[0]
@@ -513,6 +530,7 @@ def build_models(cfg: TrainConfig, device):
     w = cfg.weights
     dn = networks.DepthNet(cfg.depth_layers, weights=w).to(device)
     pn = networks.PoseNet(cfg.pose_net, num_layers=18, weights=w if cfg.pose_net == 'resnet' else None).to(device)
+    if cfg.channels_last: dn, pn = dn.to(memory_format=torch.channels_last), pn.to(memory_format=torch.channels_last)
     return dn, pn
 
 def run_config_record(cfg: TrainConfig, device=None) -> dict:
