@@ -1,16 +1,24 @@
 """Does a preset learn? Short training runs on the synthetic benchmark, each measured against the untrained networks.
 
     .venv/bin/python benchmarks/short_runs.py --steps 200 --runs baseline baseline_alt full full:source_depth_grad=False
+    # take-off rate over seeds at the main job's budget (5 epochs x 110 steps), also evaluated after 200 steps:
+    .venv/bin/python benchmarks/short_runs.py --runs baseline full --seeds 0 1 2 3 4 --epochs 5 --steps 110 --also-at 200 \
+        --out runs/bench/takeoff.json
 
-Each run is `training.train(dict(ablation=NAME, epochs=1, steps_per_epoch=--steps, eval_frames=--eval-frames, ...))` in its
+Each run is `training.train(dict(ablation=NAME, epochs=--epochs, steps_per_epoch=--steps, eval_frames=--eval-frames, ...))` in its
 own folder under --out-dir (fresh: resume=False), at the default 320x96, batch 4, on the CPU or GPU `--device` picks. A run
 is written `NAME` or `NAME:field=value,field=value` for TrainConfig overrides (values are read as Python literals).
 Prints and writes (--out, JSON + a Markdown table next to it) AbsRel, delta<1.25 and the 5-frame snippet ATE of the test
 sequences 09 and 10 (mean) before and after, the wall time and the median predicted depth of the test frames (a collapse
 to the ends of the 0.1-100 m range shows there). One run at a time: parallel torch jobs on few cores slow each other down
 far more than they share.
+
+`--seeds K ...` runs every spec once per seed (`NAME:seed=K`). `--also-at N` also evaluates each run after its first N
+steps (it stops there, evaluates the checkpoint, and resumes: the same run, not a shorter schedule). A run *takes off*
+when its test AbsRel ends below `--takeoff` (default 0.75) times the untrained networks' AbsRel; the take-off table
+(`.md` and JSON, `takeoff` key) gives, per spec, how many of its seeds did, at N steps and at the end.
 """
-import argparse, ast, json, statistics, time
+import argparse, ast, json, shlex, statistics, sys, time
 from pathlib import Path
 import torch
 
@@ -30,6 +38,35 @@ def parse_run(spec: str):
     return name, over
 
 
+def evaluate_checkpoint(cfg, out_dir, frames):
+    "Test metrics (mean over the test sequences) of the run's last checkpoint."
+    cfg = training.validate(cfg)
+    dev = training.resolve_device(cfg.device)
+    dn, pn = training.build_models(cfg, dev)
+    training.load_checkpoint(Path(out_dir) / 'checkpoints' / 'last.pt', cfg, dn, pn)
+    _, tests = training.prepare_data(cfg)
+    return training.evaluate(dn, pn, tests, cfg, dev, frames)['mean']
+
+
+def with_seed(spec: str, seed: int) -> str:
+    "'full' -> 'full:seed=3'; 'full:lr=1e-4' -> 'full:lr=1e-4,seed=3'."
+    return f"{spec}{',' if ':' in spec else ':'}seed={seed}"
+
+
+def takeoff_table(rows, threshold):
+    "Per spec (seed removed): seeds run, and how many took off (AbsRel after < threshold * before) at each budget."
+    out = {}
+    for r in rows:
+        name, over = parse_run(r['run']); over.pop('seed', None)
+        key = name + (':' + ','.join(f'{k}={v}' for k, v in over.items()) if over else '')
+        t = out.setdefault(key, dict(seeds=[], at=None, takeoff_at=0, takeoff_end=0))
+        t['seeds'].append(r['seed'])
+        t['takeoff_end'] += r['after']['abs_rel'] < threshold * r['before']['abs_rel']
+        if 'mid' in r:
+            t['at'] = r['mid']['step']; t['takeoff_at'] += r['mid']['abs_rel'] < threshold * r['before']['abs_rel']
+    return out
+
+
 def median_test_depth(cfg, out_dir, frames):
     "Median predicted depth (m) over the first `frames` test frames of each test sequence, from the run's last checkpoint."
     cfg = training.validate(cfg)
@@ -45,36 +82,64 @@ def median_test_depth(cfg, out_dir, frames):
     return statistics.median(meds)
 
 
+def write_results(a, rows, keys):
+    "Write the JSON and the Markdown tables (after every run, so an interrupted sweep keeps what it measured)."
+    out = Path(a.out); out.parent.mkdir(parents=True, exist_ok=True)
+    tk = takeoff_table(rows, a.takeoff)
+    out.write_text(json.dumps(dict(settings=vars(a), torch=torch.__version__, threads=torch.get_num_threads(), runs=rows,
+                                   takeoff=tk), indent=1))
+    md = [f"Written by `{' '.join(shlex.quote(x) for x in ['.venv/bin/python', 'benchmarks/short_runs.py', *sys.argv[1:]])}` "
+          f"(torch {torch.__version__}, {torch.get_num_threads()} threads). Test sequences 09 and 10, {a.eval_frames} frames each "
+          "(mean); AbsRel after N steps: the same run evaluated after its first N steps.", '',
+          '| run | steps | AbsRel before -> after | AbsRel after N steps | delta<1.25 | 5-frame ATE (m) | median depth (m) | wall (s) |',
+          '|---|---|---|---|---|---|---|---|']
+    md += [f"| `{r['run']}` | {r['steps']} | {r['before']['abs_rel']:.3f} -> {r['after']['abs_rel']:.3f} | "
+           + (f"{r['mid']['abs_rel']:.3f} (N={r['mid']['step']}) | " if 'mid' in r else '- | ') +
+           f"{r['before']['a1']:.3f} -> {r['after']['a1']:.3f} | {r['before']['ate5_mean']:.3f} -> {r['after']['ate5_mean']:.3f} | "
+           f"{r['median_depth_m']:.2f} | {r['wall_s']:.0f} |" for r in rows]
+    md += ['', f"Take-off: test AbsRel below {a.takeoff} x the untrained networks' AbsRel.", '',
+           '| run | seeds | took off after N steps | took off at the end |', '|---|---|---|---|']
+    md += [f"| `{k}` | {' '.join(map(str, t['seeds']))} | " + (f"{t['takeoff_at']}/{len(t['seeds'])} (N={t['at']})" if t['at'] else '-')
+           + f" | {t['takeoff_end']}/{len(t['seeds'])} (N={a.epochs * a.steps}) |" for k, t in tk.items()]
+    out.with_suffix('.md').write_text('\n'.join(md) + '\n')
+    return out
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--runs', nargs='+', default=['baseline', 'baseline_alt', 'full', 'full:source_depth_grad=False'])
-    p.add_argument('--steps', type=int, default=200); p.add_argument('--eval-frames', type=int, default=60)
+    p.add_argument('--steps', type=int, default=200, help='steps per epoch'); p.add_argument('--eval-frames', type=int, default=60)
+    p.add_argument('--epochs', type=int, default=1); p.add_argument('--seeds', type=int, nargs='*', default=[])
+    p.add_argument('--also-at', type=int, default=0, help='also evaluate each run after this many steps')
+    p.add_argument('--takeoff', type=float, default=0.75, help='take-off: AbsRel after < this x AbsRel untrained')
+    p.add_argument('--threads', type=int, default=0, help='torch threads (0 = torch default)')
     p.add_argument('--device', default='auto'); p.add_argument('--data-path', default='data/synthetic')
     p.add_argument('--out-dir', default='runs/short'); p.add_argument('--out', default='runs/bench/short_runs.json')
     a = p.parse_args(argv)
+    if a.threads: torch.set_num_threads(a.threads)
     rows, keys = [], ('abs_rel', 'a1', 'ate5_mean')
-    for spec in a.runs:
+    specs = [with_seed(s, k) for k in a.seeds for s in a.runs] if a.seeds else a.runs
+    for spec in specs:
         name, over = parse_run(spec)
         folder = Path(a.out_dir) / spec.replace(':', '__').replace(',', '_').replace('=', '-')
-        cfg = dict(ablation=name, epochs=1, steps_per_epoch=a.steps, eval_frames=a.eval_frames, device=a.device,
+        cfg = dict(ablation=name, epochs=a.epochs, steps_per_epoch=a.steps, eval_frames=a.eval_frames, device=a.device,
                    data_path=a.data_path, out_dir=str(folder), resume=False, ckpt_every_steps=0, progress=False, **over)
-        t = time.time()
-        res = training.train(cfg)
+        t, mid = time.time(), None
+        if a.also_at:
+            training.train(cfg, max_steps=a.also_at)
+            mid = dict(step=a.also_at, **{k: v for k, v in evaluate_checkpoint(cfg, folder, a.eval_frames).items() if k in keys})
+            print(f"{spec:40s} after {a.also_at} steps: AbsRel {mid['abs_rel']:.3f}  ATE5 {mid['ate5_mean']:.3f} m", flush=True)
+        res = training.train({**cfg, 'resume': bool(a.also_at)})
         wall = time.time() - t
         before, after = res['history'][0]['test']['mean'], res['final']['mean']
-        row = dict(run=spec, steps=a.steps, wall_s=wall, before={k: before[k] for k in keys}, after={k: after[k] for k in keys},
+        row = dict(run=spec, seed=training.validate(cfg).seed, steps=a.epochs * a.steps, wall_s=wall, before={k: before[k] for k in keys}, after={k: after[k] for k in keys},
                    median_depth_m=median_test_depth(cfg, folder, a.eval_frames), folder=str(folder))
+        if mid: row['mid'] = mid
         rows.append(row)
+        out = write_results(a, rows, keys)
         print(f"{spec:40s} AbsRel {before['abs_rel']:.3f} -> {after['abs_rel']:.3f}  a1 {before['a1']:.3f} -> {after['a1']:.3f}  "
               f"ATE5 {before['ate5_mean']:.3f} -> {after['ate5_mean']:.3f} m  median depth {row['median_depth_m']:.2f} m  "
               f"({wall:.0f} s)", flush=True)
-    out = Path(a.out); out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(dict(settings=vars(a), torch=torch.__version__, threads=torch.get_num_threads(), runs=rows), indent=1))
-    md = ['| run | steps | AbsRel before -> after | delta<1.25 | 5-frame ATE (m) | median depth (m) | wall (s) |', '|---|---|---|---|---|---|---|']
-    md += [f"| `{r['run']}` | {r['steps']} | {r['before']['abs_rel']:.3f} -> {r['after']['abs_rel']:.3f} | "
-           f"{r['before']['a1']:.3f} -> {r['after']['a1']:.3f} | {r['before']['ate5_mean']:.3f} -> {r['after']['ate5_mean']:.3f} | "
-           f"{r['median_depth_m']:.2f} | {r['wall_s']:.0f} |" for r in rows]
-    out.with_suffix('.md').write_text('\n'.join(md) + '\n')
     print(f"wrote {out} and {out.with_suffix('.md')}")
 
 

@@ -154,7 +154,9 @@ def trajectory_error(gt_w, pred_w, with_scale: bool = True) -> dict:
     "Helper: `(N,4,4)` GT and predicted cam-to-world -> dict(ate_rmse (m), scale) after Sim(3) (or SE(3)) alignment."
     gt_w = _poses(gt_w, "gt_w"); pred_w = _poses(pred_w, "pred_w", len(gt_w))
     g, p = gt_w[:, :3, 3], pred_w[:, :3, 3]
-    s, R, t = align_sim3(p, g, with_scale)
+    if with_scale and np.mean(np.sum((p - p.mean(0)) ** 2, 1)) <= 1e-18:
+        s, R, t = 0., np.eye(3), g.mean(0)       # a static prediction: the best similarity collapses it onto the GT mean
+    else: s, R, t = align_sim3(p, g, with_scale)
     return dict(ate_rmse=float(np.sqrt(np.mean(np.sum((s * p @ R.T + t - g) ** 2, 1)))), scale=s)
 
 # %% ../nbs/06_evaluation.ipynb #b0d58225

@@ -19,9 +19,10 @@ from .data import OdometrySnippets
 __all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'PRECISIONS', 'SMOKE', 'DEPTH_TERMS', 'POSE_TERMS', 'CKPT_FORMAT',
            'OLD_CKPT_FORMATS', 'ODOM_TRAIN', 'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate',
            'smoke_config', 'policy_of', 'resolve_device', 'networks_to_train', 'pose_from_net', 'predict_poses',
-           'depth_pyramid', 'compute_terms', 'combine', 'train_step', 'check_checkpoint_format', 'architecture',
-           'rng_state', 'set_rng_state', 'save_checkpoint', 'load_checkpoint', 'benchmark_settings', 'prepare_data',
-           'predict_depth', 'evaluate', 'build_models', 'run_config_record', 'batches_per_epoch', 'dry_run', 'train']
+           'motion_depth_stats', 'depth_pyramid', 'compute_terms', 'combine', 'train_step', 'check_checkpoint_format',
+           'architecture', 'rng_state', 'set_rng_state', 'save_checkpoint', 'load_checkpoint', 'benchmark_settings',
+           'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models',
+           'run_config_record', 'batches_per_epoch', 'dry_run', 'train']
 
 # %% ../nbs/10_training.ipynb #5308158f
 @dataclass(frozen=True)
@@ -107,6 +108,10 @@ class TrainConfig:
     alternate_schedule: str = 'step'     # 'step': alternate every step | 'k_steps' | 'epoch'
     alternate_every: int = 1             # k for 'k_steps'
     warmup_steps: int = 0                # first steps: baseline objective, joint (0 = the paper: all terms from the start)
+    automask_warmup_steps: int = 100     # first N steps: Eq. (3) without the auto-mask (0 = the paper: auto-mask from the start)
+    lr_warmup_steps: int = 0             # lr rises linearly from lr/N to lr over the first N steps (0 = none, the paper)
+    pose_init_gain: float = 1.0          # x the pose head's initial weights (0: the pose net starts at zero motion)
+    disp_init_depth: float = 0.0         # > 0: disparity heads' bias set so the untrained net predicts about this depth (m)
     source_depth_grad: bool = True       # Eq. (6) also trains through the source depths (False: detached; biased, see below)
     l3d_norm: str = 'l1'
     icp_iters: int = 2
@@ -165,10 +170,16 @@ def validate(cfg: TrainConfig | dict) -> TrainConfig:
     for name in ('epochs', 'batch_size', 'num_scales', 'alternate_every', 'lr_step_epochs', 'eval_every', 'icp_subsample'):
         if getattr(c, name) < 1: raise ValueError(f"{name} must be >= 1, got {getattr(c, name)}")
     for name in ('num_workers', 'steps_per_epoch', 'icp_iters', 'icp_radius', 'lowrank_samples', 'eval_frames', 'ckpt_every_steps',
-                 'warmup_steps'):
+                 'warmup_steps', 'automask_warmup_steps'):
         if getattr(c, name) < 0: raise ValueError(f"{name} must be >= 0, got {getattr(c, name)}")
     if not (0 < c.min_depth < c.max_depth): raise ValueError(f"need 0 < min_depth < max_depth, got {c.min_depth}, {c.max_depth}")
     if not c.lr > 0: raise ValueError(f"lr must be > 0, got {c.lr}")
+    if c.lr_warmup_steps < 0: raise ValueError(f"lr_warmup_steps must be >= 0, got {c.lr_warmup_steps}")
+    if not (c.pose_init_gain >= 0 and math.isfinite(c.pose_init_gain)):
+        raise ValueError(f"pose_init_gain must be a finite number >= 0, got {c.pose_init_gain}")
+    if c.disp_init_depth and not (c.min_depth < c.disp_init_depth < c.max_depth):
+        raise ValueError(f"disp_init_depth must be 0 (off) or lie strictly between min_depth {c.min_depth} and "
+                         f"max_depth {c.max_depth}, got {c.disp_init_depth}")
     if c.num_scales > 4: raise ValueError(f"num_scales must be <= 4 (the decoder has 4 heads), got {c.num_scales}")
     if tuple(c.frame_ids)[:1] != (0,): raise ValueError(f"frame_ids must start with the target 0, got {c.frame_ids}")
     if c.device not in ('auto', 'cpu') and not c.device.startswith('cuda'):
@@ -180,7 +191,7 @@ def validate(cfg: TrainConfig | dict) -> TrainConfig:
     return c
 
 SMOKE = dict(height=64, width=192, epochs=1, steps_per_epoch=6, batch_size=2, eval_frames=6, lowrank_samples=200,
-             ckpt_every_steps=0)
+             ckpt_every_steps=0, automask_warmup_steps=3)          # 3 of the 6 steps without the auto-mask, 3 with it
 
 def smoke_config(cfg: TrainConfig) -> TrainConfig:
     "Helper: the fast CPU smoke run (`smoke=True`): a tiny benchmark (see `benchmark_settings`) and the settings in `SMOKE`."
@@ -227,6 +238,19 @@ def predict_poses(pose_net, images_aug, frame_ids=(0, -1, 1)) -> torch.Tensor:
           geometry.invert_pose(pose_from_net(pose_net, images_aug[:, f], tgt)) for f, fid in enumerate(frame_ids) if f]
     return torch.stack(Ts, 1)
 
+@torch.no_grad()
+def motion_depth_stats(depth, Ts) -> dict:
+    """Helper: diagnostics of what the networks predict, logged with every step (0-dim tensors).
+    depth `(B,1,H,W)` (m): `depth_median`, `depth_p05`, `depth_p95` over all its pixels. Ts `(B,S,4,4)` T_{t->s}:
+    `rot_deg`, the mean rotation angle (degrees); `trans_norm`, the mean |t|; `trans_forward`, the mean |t_z| / |t|
+    (1 = motion along the optical axis, as a car driving straight ahead; 0 = sideways)."""
+    q = torch.quantile(depth.detach().flatten().float(), torch.tensor([0.05, 0.5, 0.95], device=depth.device))
+    R, t = Ts[..., :3, :3].double(), Ts[..., :3, 3].double()
+    cos = ((R.diagonal(dim1=-2, dim2=-1).sum(-1) - 1) / 2).clamp(-1, 1)
+    n = t.norm(dim=-1)
+    return dict(depth_p05=q[0], depth_median=q[1], depth_p95=q[2], rot_deg=torch.rad2deg(torch.arccos(cos)).mean().float(),
+                trans_norm=n.mean().float(), trans_forward=(t[..., 2].abs() / n.clamp_min(1e-12)).mean().float())
+
 def depth_pyramid(disps, height, width, min_depth, max_depth):
     "Helper: each `(B,1,h,w)` sigmoid disparity upsampled (bilinear) to `(height, width)` and mapped to depth (m)."
     out = []
@@ -246,13 +270,16 @@ class _Autocast:
         return [o.float() for o in out] if isinstance(out, (list, tuple)) else out.float()
 
 # %% ../nbs/10_training.ipynb #f54b3f25
-def compute_terms(batch: dict, depth_net, pose_net, ab: Ablation, cfg: TrainConfig, generator=None) -> dict:
+def compute_terms(batch: dict, depth_net, pose_net, ab: Ablation, cfg: TrainConfig, generator=None,
+                  automask: bool = True) -> dict:
     """Every loss term of Eq. (15)/(16) for one batch (unweighted), and diagnostics.
 
     batch: the dict of `data.OdometrySnippets` collated: images/images_aug (B,F,3,H,W) in [0,1], K/inv_K (B,3,3).
+    automask=False: Eq. (3) without the auto-mask mu (the first `automask_warmup_steps` steps of a run; see
+    "Which runs learn from random initialisation").
     Returns a dict of 0-dim tensors: ph (Eq. 3, mean over scales), smooth (Eq. 5, sum_k L_s^k / 2^k / num_scales),
-    and where enabled l3d (Eq. 6), ep (Eq. 14), lr (Eq. 12), sub (Eq. 13); plus 'mask_frac' (auto-mask) and,
-    with ICP, 'icp_valid_frac'."""
+    and where enabled l3d (Eq. 6), ep (Eq. 14), lr (Eq. 12), sub (Eq. 13); plus the diagnostics 'mask_frac' (auto-mask),
+    `motion_depth_stats` of the scale-0 target depth and the poses, and, with ICP, 'icp_valid_frac'."""
     imgs, imgs_aug = batch['images'], batch['images_aug']
     K, inv_K = batch['K'], batch['inv_K']
     B, Fn, _, H, W = imgs.shape
@@ -270,14 +297,14 @@ def compute_terms(batch: dict, depth_net, pose_net, ab: Ablation, cfg: TrainConf
     for k, (disp, depth) in enumerate(zip(disps, depths)):
         d_rep = depth[:, None].expand(B, S, 1, H, W).reshape(B * S, 1, H, W)
         warped, valid = geometry.warp_image(src_f, d_rep, Tf, Kr, iKr)
-        loss_k, _, mask_k = photometric.photometric_loss(target, warped.reshape(B, S, 3, H, W), sources, automask=True,
+        loss_k, _, mask_k = photometric.photometric_loss(target, warped.reshape(B, S, 3, H, W), sources, automask=automask,
                                                          generator=generator, valid=valid.reshape(B, S, 1, H, W),
                                                          identity=ident)
         ph = ph + loss_k / len(disps)
         img_k = target if disp.shape[-2:] == (H, W) else F.interpolate(target, disp.shape[-2:], mode='area')
         smooth = smooth + photometric.edge_aware_smoothness(disp, img_k) / 2 ** k / len(disps)
         if k == 0: mask0 = mask_k
-    terms.update(ph=ph, smooth=smooth, mask_frac=mask0.mean().detach())
+    terms.update(ph=ph, smooth=smooth, mask_frac=mask0.mean().detach(), **motion_depth_stats(depths[0], Ts))
     depth_t = depths[0]
     if ab.needs_source_depth:
         grad = cfg.source_depth_grad and ab.l3d is not None and torch.is_grad_enabled()   # ICP only sees detached depth
@@ -338,16 +365,17 @@ class _Frozen:
         self.net.train(self.was_training)
 
 def train_step(batch, depth_net, pose_net, optimizers: dict, cfg: TrainConfig, train: tuple, generator=None,
-               ablation: str | None = None) -> dict:
+               ablation: str | None = None, automask: bool = True) -> dict:
     """Helper (Sec. III-D): one optimisation step of the networks named in `train` ('depth', 'pose' or both), with the
-    terms of `ablation` (default `cfg.ablation`). Returns the unweighted terms (floats) and the loss that was minimised."""
+    terms of `ablation` (default `cfg.ablation`), Eq. (3) with (`automask=True`) or without the auto-mask.
+    Returns the unweighted terms (floats) and the loss that was minimised."""
     ab = get_ablation(ablation or cfg.ablation)
     which = 'joint' if len(train) == 2 else train[0]
     if which == 'depth' and ab.ep: ab = dataclasses.replace(ab, ep=False)   # Eq. (16) has no L_ep: skip its ICP search
     nets = dict(depth=depth_net, pose=pose_net)
     with contextlib.ExitStack() as stack:                    # the net not in `train` runs forward only (see _Frozen)
         run = {n: net.train() if n in train else stack.enter_context(_Frozen(net)) for n, net in nets.items()}
-        terms = compute_terms(batch, run['depth'], run['pose'], ab, cfg, generator)
+        terms = compute_terms(batch, run['depth'], run['pose'], ab, cfg, generator, automask)
         loss = combine(terms, cfg.weights_loss, which)
         if not torch.isfinite(loss):
             raise FloatingPointError(f"non-finite loss {loss.item()} (terms: { {k: float(v) for k, v in terms.items()} }); "
@@ -518,18 +546,38 @@ def _epoch_order(n: int, seed: int, epoch: int) -> list:
     g = torch.Generator(); g.manual_seed(seed * 100003 + epoch)
     return torch.randperm(n, generator=g).tolist()
 
+def warmup_lr(cfg: TrainConfig, epoch: int, step: int) -> float:
+    """Helper: the learning rate of global `step` (0-based) in `epoch`: StepLR's closed form
+    `lr * gamma**(epoch // lr_step_epochs)`, times `(step + 1) / lr_warmup_steps` during the warm-up."""
+    lr = cfg.lr * cfg.lr_gamma ** (epoch // cfg.lr_step_epochs)
+    return lr * min(1., (step + 1) / cfg.lr_warmup_steps) if cfg.lr_warmup_steps else lr
+
 def _to(batch, device):
     return {k: (v.to(device, non_blocking=True) if torch.is_tensor(v) else v) for k, v in batch.items()}
 
 def _write_json(path, obj):
     tmp = Path(str(path) + '.tmp'); tmp.write_text(json.dumps(obj, indent=1, default=str)); os.replace(tmp, path)
 
+def pose_head(pose_net) -> torch.nn.Conv2d:
+    "Helper: the last 1x1 convolution of a `networks.PoseNet` (either kind), whose output, averaged and x0.01, is the pose."
+    return pose_net.net.pose_head if pose_net.kind == 'cnn' else pose_net.net.decoder.pose_head
+
+@torch.no_grad()
+def init_disparity_bias(depth_net, depth: float, min_depth: float = 0.1, max_depth: float = 100.):
+    """Helper: set the bias of every disparity head of `depth_net` to logit(s0), s0 the sigmoid disparity whose depth is
+    `depth` (m) under `photometric.disp_to_depth(., min_depth, max_depth)`: a head input of zero then predicts `depth`."""
+    s0 = (1 / depth - 1 / max_depth) / (1 / min_depth - 1 / max_depth)
+    for head in depth_net.decoder.heads.values(): head[1].bias.fill_(math.log(s0 / (1 - s0)))
+
 def build_models(cfg: TrainConfig, device):
-    "Helper: (depth_net, pose_net) for `cfg` on `device`."
+    "Helper: (depth_net, pose_net) for `cfg` on `device`, with the initialisation settings `pose_init_gain`, `disp_init_depth`."
     torch.manual_seed(cfg.seed)
     w = cfg.weights
     dn = networks.DepthNet(cfg.depth_layers, weights=w).to(device)
     pn = networks.PoseNet(cfg.pose_net, num_layers=18, weights=w if cfg.pose_net == 'resnet' else None).to(device)
+    if cfg.pose_init_gain != 1:
+        with torch.no_grad(): pose_head(pn).weight.mul_(cfg.pose_init_gain); pose_head(pn).bias.mul_(cfg.pose_init_gain)
+    if cfg.disp_init_depth: init_disparity_bias(dn, cfg.disp_init_depth, cfg.min_depth, cfg.max_depth)
     if cfg.channels_last: dn, pn = dn.to(memory_format=torch.channels_last), pn.to(memory_format=torch.channels_last)
     return dn, pn
 
@@ -619,10 +667,13 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
                        disable=not cfg.progress, leave=False)
             for b, batch in enumerate(bar, start=skip):
                 warm = step < cfg.warmup_steps
+                if cfg.lr_warmup_steps and step <= cfg.lr_warmup_steps:      # and once after it: back to the schedule
+                    for o in optimizers.values():
+                        for g in o.param_groups: g['lr'] = warmup_lr(cfg, epoch, step)
                 which = ('depth', 'pose') if warm else networks_to_train(step - cfg.warmup_steps, epoch, pol,
                                                                            cfg.alternate_schedule, cfg.alternate_every)
                 r = train_step(_to(batch, device), depth_net, pose_net, optimizers, cfg, which, gen,
-                               ablation='baseline' if warm else None)
+                               ablation='baseline' if warm else None, automask=step >= cfg.automask_warmup_steps)
                 step += 1; steps_done += 1; pos = b + 1
                 for k, v in r.items():
                     if isinstance(v, float): sums[k] = sums.get(k, 0.) + v; counts[k] = counts.get(k, 0) + 1

@@ -15,3 +15,16 @@ def test_parse_run():
 def test_parse_run_errors():
     with pytest.raises(ValueError, match='valid ablations.*l3d_log_ep_lr_sub'): short_runs.parse_run('fulll')
     with pytest.raises(SystemExit, match='field=value'): short_runs.parse_run('full:source_depth_grad')
+
+def test_with_seed():
+    assert short_runs.with_seed('full', 3) == 'full:seed=3'
+    assert short_runs.parse_run(short_runs.with_seed('full:lr=0.001', 2)) == ('full', {'lr': 0.001, 'seed': 2})
+
+def test_takeoff_table():
+    row = lambda spec, seed, before, after, mid=None: dict(run=short_runs.with_seed(spec, seed), seed=seed,
+        before=dict(abs_rel=before), after=dict(abs_rel=after), **({'mid': dict(step=200, abs_rel=mid)} if mid else {}))
+    rows = [row('baseline', 0, 0.58, 0.30, 0.40), row('baseline', 1, 0.58, 0.44, 0.50), row('baseline', 2, 0.58, 0.80, 0.60),
+            row('full:pose_init_gain=0.0', 0, 0.58, 0.20)]
+    t = short_runs.takeoff_table(rows, 0.75)                  # threshold 0.435: 0.30 and 0.40 take off, 0.44 does not
+    assert t['baseline'] == dict(seeds=[0, 1, 2], at=200, takeoff_at=1, takeoff_end=1)
+    assert t['full:pose_init_gain=0.0'] == dict(seeds=[0], at=None, takeoff_at=0, takeoff_end=1)
