@@ -38,13 +38,18 @@ def parse_run(spec: str):
     return name, over
 
 
-def evaluate_checkpoint(cfg, out_dir, frames):
-    "Test metrics (mean over the test sequences) of the run's last checkpoint."
+def load_run(cfg, out_dir):
+    "(cfg, device, depth_net, pose_net, test datasets) of a run folder, the networks from its last checkpoint."
     cfg = training.validate(cfg)
     dev = training.resolve_device(cfg.device)
     dn, pn = training.build_models(cfg, dev)
     training.load_checkpoint(Path(out_dir) / 'checkpoints' / 'last.pt', cfg, dn, pn)
-    _, tests = training.prepare_data(cfg)
+    return cfg, dev, dn, pn, training.prepare_data(cfg)[1]
+
+
+def evaluate_checkpoint(cfg, out_dir, frames):
+    "Test metrics (mean over the test sequences) of the run's last checkpoint."
+    cfg, dev, dn, pn, tests = load_run(cfg, out_dir)
     return training.evaluate(dn, pn, tests, cfg, dev, frames)['mean']
 
 
@@ -69,11 +74,7 @@ def takeoff_table(rows, threshold):
 
 def median_test_depth(cfg, out_dir, frames):
     "Median predicted depth (m) over the first `frames` test frames of each test sequence, from the run's last checkpoint."
-    cfg = training.validate(cfg)
-    dev = training.resolve_device(cfg.device)
-    dn, pn = training.build_models(cfg, dev)
-    training.load_checkpoint(Path(out_dir) / 'checkpoints' / 'last.pt', cfg, dn, pn)
-    _, tests = training.prepare_data(cfg)
+    cfg, dev, dn, pn, tests = load_run(cfg, out_dir)
     dn.eval(); meds = []
     for ds in tests.values():
         for i in range(min(frames, len(ds))):
