@@ -566,7 +566,7 @@ def pose_head(pose_net) -> torch.nn.Conv2d:
 def init_disparity_bias(depth_net, depth: float, min_depth: float = 0.1, max_depth: float = 100.):
     """Helper: set the bias of every disparity head of `depth_net` to logit(s0), s0 the sigmoid disparity whose depth is
     `depth` (m) under `photometric.disp_to_depth(., min_depth, max_depth)`: a head input of zero then predicts `depth`."""
-    s0 = (1 / depth - 1 / max_depth) / (1 / min_depth - 1 / max_depth)
+    s0 = float(photometric.depth_to_disp(torch.tensor(float(depth)), min_depth, max_depth))
     for head in depth_net.decoder.heads.values(): head[1].bias.fill_(math.log(s0 / (1 - s0)))
 
 def build_models(cfg: TrainConfig, device):
