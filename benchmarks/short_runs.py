@@ -17,6 +17,12 @@ far more than they share.
 steps (it stops there, evaluates the checkpoint, and resumes: the same run, not a shorter schedule). A run *takes off*
 when its test AbsRel ends below `--takeoff` (default 0.75) times the untrained networks' AbsRel; the take-off table
 (`.md` and JSON, `takeoff` key) gives, per spec, how many of its seeds did, at N steps and at the end.
+
+`--stop-at N` stops each run after the first N steps of its --epochs x --steps schedule and evaluates that checkpoint
+(the learning-rate schedule and the epoch order are those of the full schedule).
+
+`--append` keeps the rows of an existing --out file that this call does not re-run (same `run` spec) and adds its own; the
+file lists every command that wrote it, and each row names its command (`cmd`, 1-based).
 """
 import argparse, ast, json, shlex, statistics, sys, time
 from pathlib import Path
@@ -64,7 +70,7 @@ def takeoff_table(rows, threshold):
     for r in rows:
         name, over = parse_run(r['run']); over.pop('seed', None)
         key = name + (':' + ','.join(f'{k}={v}' for k, v in over.items()) if over else '')
-        t = out.setdefault(key, dict(seeds=[], at=None, takeoff_at=0, takeoff_end=0))
+        t = out.setdefault(key, dict(seeds=[], at=None, takeoff_at=0, takeoff_end=0, steps=r.get('steps')))
         t['seeds'].append(r['seed'])
         t['takeoff_end'] += r['after']['abs_rel'] < threshold * r['before']['abs_rel']
         if 'mid' in r:
@@ -83,25 +89,43 @@ def median_test_depth(cfg, out_dir, frames):
     return statistics.median(meds)
 
 
-def write_results(a, rows, keys):
+def this_command() -> str:
+    return ' '.join(shlex.quote(x) for x in ['.venv/bin/python', 'benchmarks/short_runs.py', *sys.argv[1:]])
+
+
+def previous_results(out: Path, specs) -> tuple:
+    "(commands, rows) of an existing results file, without the rows whose `run` is in `specs` (they are measured again)."
+    if not out.exists(): return [], []
+    old = json.loads(out.read_text())
+    commands = old.get('commands')
+    if commands is None:                                   # a file written before --append: its command heads the .md
+        first = out.with_suffix('.md').read_text().split('`')[1] if out.with_suffix('.md').exists() else 'unknown'
+        commands = [first]
+    rows = [dict(r, cmd=r.get('cmd', 1)) for r in old['runs'] if r['run'] not in set(specs)]
+    return commands, rows
+
+
+def write_results(a, rows, keys, commands=None):
     "Write the JSON and the Markdown tables (after every run, so an interrupted sweep keeps what it measured)."
     out = Path(a.out); out.parent.mkdir(parents=True, exist_ok=True)
+    commands = commands or [this_command()]
     tk = takeoff_table(rows, a.takeoff)
-    out.write_text(json.dumps(dict(settings=vars(a), torch=torch.__version__, threads=torch.get_num_threads(), runs=rows,
-                                   takeoff=tk), indent=1))
-    md = [f"Written by `{' '.join(shlex.quote(x) for x in ['.venv/bin/python', 'benchmarks/short_runs.py', *sys.argv[1:]])}` "
-          f"(torch {torch.__version__}, {torch.get_num_threads()} threads). Test sequences 09 and 10, {a.eval_frames} frames each "
+    out.write_text(json.dumps(dict(settings=vars(a), commands=commands, torch=torch.__version__,
+                                   threads=torch.get_num_threads(), runs=rows, takeoff=tk), indent=1))
+    head = (f"Written by `{commands[0]}`" if len(commands) == 1 else
+            'Written by these commands (column `cmd`):\n\n' + '\n'.join(f'{i}. `{c}`' for i, c in enumerate(commands, 1)) + '\n\nAll')
+    md = [f"{head} (torch {torch.__version__}, {torch.get_num_threads()} threads). Test sequences 09 and 10, {a.eval_frames} frames each "
           "(mean); AbsRel after N steps: the same run evaluated after its first N steps.", '',
-          '| run | steps | AbsRel before -> after | AbsRel after N steps | delta<1.25 | 5-frame ATE (m) | median depth (m) | wall (s) |',
-          '|---|---|---|---|---|---|---|---|']
-    md += [f"| `{r['run']}` | {r['steps']} | {r['before']['abs_rel']:.3f} -> {r['after']['abs_rel']:.3f} | "
+          '| run | cmd | steps | AbsRel before -> after | AbsRel after N steps | delta<1.25 | 5-frame ATE (m) | median depth (m) | wall (s) |',
+          '|---|---|---|---|---|---|---|---|---|']
+    md += [f"| `{r['run']}` | {r.get('cmd', 1)} | {r['steps']} | {r['before']['abs_rel']:.3f} -> {r['after']['abs_rel']:.3f} | "
            + (f"{r['mid']['abs_rel']:.3f} (N={r['mid']['step']}) | " if 'mid' in r else '- | ') +
            f"{r['before']['a1']:.3f} -> {r['after']['a1']:.3f} | {r['before']['ate5_mean']:.3f} -> {r['after']['ate5_mean']:.3f} | "
            f"{r['median_depth_m']:.2f} | {r['wall_s']:.0f} |" for r in rows]
     md += ['', f"Take-off: test AbsRel below {a.takeoff} x the untrained networks' AbsRel.", '',
            '| run | seeds | took off after N steps | took off at the end |', '|---|---|---|---|']
     md += [f"| `{k}` | {' '.join(map(str, t['seeds']))} | " + (f"{t['takeoff_at']}/{len(t['seeds'])} (N={t['at']})" if t['at'] else '-')
-           + f" | {t['takeoff_end']}/{len(t['seeds'])} (N={a.epochs * a.steps}) |" for k, t in tk.items()]
+           + f" | {t['takeoff_end']}/{len(t['seeds'])} (N={t['steps']}) |" for k, t in tk.items()]
     out.with_suffix('.md').write_text('\n'.join(md) + '\n')
     return out
 
@@ -116,10 +140,15 @@ def main(argv=None):
     p.add_argument('--threads', type=int, default=0, help='torch threads (0 = torch default)')
     p.add_argument('--device', default='auto'); p.add_argument('--data-path', default='data/synthetic')
     p.add_argument('--out-dir', default='runs/short'); p.add_argument('--out', default='runs/bench/short_runs.json')
+    p.add_argument('--stop-at', type=int, default=0, help='stop each run after this many steps of its schedule and evaluate')
+    p.add_argument('--append', action='store_true', help='keep the rows of an existing --out file that this call does not re-run')
     a = p.parse_args(argv)
+    if a.stop_at and a.also_at: raise SystemExit('--stop-at and --also-at exclude each other')
     if a.threads: torch.set_num_threads(a.threads)
-    rows, keys = [], ('abs_rel', 'a1', 'ate5_mean')
+    keys = ('abs_rel', 'a1', 'ate5_mean')
     specs = [with_seed(s, k) for k in a.seeds for s in a.runs] if a.seeds else a.runs
+    commands, rows = previous_results(Path(a.out), specs) if a.append else ([], [])
+    commands.append(this_command()); cmd = len(commands)
     for spec in specs:
         name, over = parse_run(spec)
         folder = Path(a.out_dir) / spec.replace(':', '__').replace(',', '_').replace('=', '-')
@@ -130,14 +159,21 @@ def main(argv=None):
             training.train(cfg, max_steps=a.also_at)
             mid = dict(step=a.also_at, **{k: v for k, v in evaluate_checkpoint(cfg, folder, a.eval_frames).items() if k in keys})
             print(f"{spec:40s} after {a.also_at} steps: AbsRel {mid['abs_rel']:.3f}  ATE5 {mid['ate5_mean']:.3f} m", flush=True)
-        res = training.train({**cfg, 'resume': bool(a.also_at)})
+        if a.stop_at:                      # the first --stop-at steps of the --epochs x --steps schedule, then its checkpoint
+            res = training.train(cfg, max_steps=a.stop_at)
+            after = evaluate_checkpoint(cfg, folder, a.eval_frames)
+        else:
+            res = training.train({**cfg, 'resume': bool(a.also_at)})
+            after = res['final']['mean']
         wall = time.time() - t
-        before, after = res['history'][0]['test']['mean'], res['final']['mean']
-        row = dict(run=spec, seed=training.validate(cfg).seed, steps=a.epochs * a.steps, wall_s=wall, before={k: before[k] for k in keys}, after={k: after[k] for k in keys},
+        before = res['history'][0]['test']['mean']
+        row = dict(run=spec, seed=training.validate(cfg).seed, steps=a.stop_at or a.epochs * a.steps, wall_s=wall,
+                   before={k: before[k] for k in keys}, after={k: after[k] for k in keys},
                    median_depth_m=median_test_depth(cfg, folder, a.eval_frames), folder=str(folder))
         if mid: row['mid'] = mid
+        if a.append: row['cmd'] = cmd
         rows.append(row)
-        out = write_results(a, rows, keys)
+        out = write_results(a, rows, keys, commands)
         print(f"{spec:40s} AbsRel {before['abs_rel']:.3f} -> {after['abs_rel']:.3f}  a1 {before['a1']:.3f} -> {after['a1']:.3f}  "
               f"ATE5 {before['ate5_mean']:.3f} -> {after['ate5_mean']:.3f} m  median depth {row['median_depth_m']:.2f} m  "
               f"({wall:.0f} s)", flush=True)

@@ -18,11 +18,12 @@ from .data import OdometrySnippets
 # %% auto #0
 __all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'PRECISIONS', 'SMOKE', 'DEPTH_TERMS', 'POSE_TERMS', 'CKPT_FORMAT',
            'OLD_CKPT_FORMATS', 'ODOM_TRAIN', 'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate',
-           'smoke_config', 'policy_of', 'resolve_device', 'networks_to_train', 'pose_from_net', 'predict_poses',
-           'motion_depth_stats', 'depth_pyramid', 'compute_terms', 'combine', 'train_step', 'check_checkpoint_format',
-           'architecture', 'rng_state', 'set_rng_state', 'save_checkpoint', 'load_checkpoint', 'benchmark_settings',
-           'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models',
-           'run_config_record', 'batches_per_epoch', 'dry_run', 'train']
+           'smoke_config', 'policy_of', 'resolve_device', 'networks_to_train', 'step_plan', 'pose_from_net',
+           'predict_poses', 'motion_depth_stats', 'depth_pyramid', 'compute_terms', 'combine', 'train_step',
+           'check_checkpoint_format', 'architecture', 'rng_state', 'set_rng_state', 'save_checkpoint',
+           'load_checkpoint', 'benchmark_settings', 'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr',
+           'pose_head', 'init_disparity_bias', 'build_models', 'run_config_record', 'batches_per_epoch', 'dry_run',
+           'train']
 
 # %% ../nbs/10_training.ipynb #5308158f
 @dataclass(frozen=True)
@@ -107,7 +108,7 @@ class TrainConfig:
     policy: str | None = None            # None = the ablation's policy
     alternate_schedule: str = 'step'     # 'step': alternate every step | 'k_steps' | 'epoch'
     alternate_every: int = 1             # k for 'k_steps'
-    warmup_steps: int = 0                # first steps: baseline objective, joint (0 = the paper: all terms from the start)
+    warmup_steps: int = 100              # first N steps: the baseline objective, both networks (0 = the paper: the preset from step 1)
     automask_warmup_steps: int = 100     # first N steps: Eq. (3) without the auto-mask (0 = the paper: auto-mask from the start)
     lr_warmup_steps: int = 0             # lr rises linearly from lr/N to lr over the first N steps (0 = none, the paper)
     pose_init_gain: float = 1.0          # x the pose head's initial weights (0: the pose net starts at zero motion)
@@ -219,6 +220,17 @@ def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step'
     elif schedule == 'epoch': phase = epoch // every
     else: raise ValueError(f"alternate_schedule must be one of {SCHEDULES}, got {schedule!r}")
     return ('depth',) if phase % 2 == 0 else ('pose',)
+
+# %% ../nbs/10_training.ipynb #00e6d51d
+def step_plan(cfg: TrainConfig, step: int, epoch: int) -> dict:
+    """Helper: what global `step` (0-based) of `epoch` optimises. `which`: the networks it updates (`networks_to_train`);
+    `ablation`: 'baseline' during the first `cfg.warmup_steps` steps (the baseline objective, both networks), else None
+    (the run's preset and policy); `automask`: Eq. (3) with its auto-mask, False during the first
+    `cfg.automask_warmup_steps` steps. Why the two warm-ups: "Which runs learn from random initialisation"."""
+    warm = step < cfg.warmup_steps
+    which = ('depth', 'pose') if warm else networks_to_train(step - cfg.warmup_steps, epoch, policy_of(cfg),
+                                                             cfg.alternate_schedule, cfg.alternate_every)
+    return dict(which=which, ablation='baseline' if warm else None, automask=step >= cfg.automask_warmup_steps)
 
 # %% ../nbs/10_training.ipynb #4e407979
 def pose_from_net(pose_net, earlier, later) -> torch.Tensor:
@@ -655,7 +667,6 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
     n_batches = batches_per_epoch(cfg, len(train_ds))
     if n_batches == 0: raise ValueError(f"{len(train_ds)} training snippets < batch_size {cfg.batch_size}; lower batch_size")
     steps_done, log, epoch, pos = 0, open(out / 'log.jsonl', 'a'), epoch0, skip
-    pol = policy_of(cfg)
     try:
         for epoch in range(epoch0, cfg.epochs):
             train_ds.set_epoch(epoch)
@@ -666,14 +677,12 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
             bar = tqdm(loader, total=n_batches - skip, desc=f'epoch {epoch + 1}/{cfg.epochs} [{cfg.ablation}]',
                        disable=not cfg.progress, leave=False)
             for b, batch in enumerate(bar, start=skip):
-                warm = step < cfg.warmup_steps
                 if cfg.lr_warmup_steps and step <= cfg.lr_warmup_steps:      # and once after it: back to the schedule
                     for o in optimizers.values():
                         for g in o.param_groups: g['lr'] = warmup_lr(cfg, epoch, step)
-                which = ('depth', 'pose') if warm else networks_to_train(step - cfg.warmup_steps, epoch, pol,
-                                                                           cfg.alternate_schedule, cfg.alternate_every)
-                r = train_step(_to(batch, device), depth_net, pose_net, optimizers, cfg, which, gen,
-                               ablation='baseline' if warm else None, automask=step >= cfg.automask_warmup_steps)
+                plan = step_plan(cfg, step, epoch)
+                r = train_step(_to(batch, device), depth_net, pose_net, optimizers, cfg, plan['which'], gen,
+                               ablation=plan['ablation'], automask=plan['automask'])
                 step += 1; steps_done += 1; pos = b + 1
                 for k, v in r.items():
                     if isinstance(v, float): sums[k] = sums.get(k, 0.) + v; counts[k] = counts.get(k, 0) + 1

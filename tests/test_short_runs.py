@@ -1,5 +1,5 @@
 """benchmarks/short_runs.py: run specs parse into a preset and TrainConfig overrides; unknown presets fail listing valid ones."""
-import importlib.util, sys
+import importlib.util, json, sys
 from pathlib import Path
 import pytest
 
@@ -26,5 +26,18 @@ def test_takeoff_table():
     rows = [row('baseline', 0, 0.58, 0.30, 0.40), row('baseline', 1, 0.58, 0.44, 0.50), row('baseline', 2, 0.58, 0.80, 0.60),
             row('full:pose_init_gain=0.0', 0, 0.58, 0.20)]
     t = short_runs.takeoff_table(rows, 0.75)                  # threshold 0.435: 0.30 and 0.40 take off, 0.44 does not
-    assert t['baseline'] == dict(seeds=[0, 1, 2], at=200, takeoff_at=1, takeoff_end=1)
-    assert t['full:pose_init_gain=0.0'] == dict(seeds=[0], at=None, takeoff_at=0, takeoff_end=1)
+    assert t['baseline'] == dict(seeds=[0, 1, 2], at=200, takeoff_at=1, takeoff_end=1, steps=None)
+    assert t['full:pose_init_gain=0.0'] == dict(seeds=[0], at=None, takeoff_at=0, takeoff_end=1, steps=None)
+
+def test_previous_results(tmp_path):
+    "--append keeps the rows it does not re-run; a file from before --append has its command at the top of the .md"
+    out = tmp_path / 'takeoff.json'
+    assert short_runs.previous_results(out, ['full:seed=0']) == ([], [])
+    rows = [dict(run='baseline:seed=0'), dict(run='full:seed=0'), dict(run='full:seed=1')]
+    out.write_text(json.dumps(dict(runs=rows)))
+    out.with_suffix('.md').write_text('Written by `python benchmarks/short_runs.py --runs baseline full` (torch 2)\n')
+    commands, kept = short_runs.previous_results(out, ['full:seed=0', 'full:seed=4'])
+    assert commands == ['python benchmarks/short_runs.py --runs baseline full']
+    assert kept == [dict(run='baseline:seed=0', cmd=1), dict(run='full:seed=1', cmd=1)]
+    out.write_text(json.dumps(dict(commands=['a', 'b'], runs=[dict(run='full:seed=1', cmd=2)])))
+    assert short_runs.previous_results(out, []) == (['a', 'b'], [dict(run='full:seed=1', cmd=2)])
