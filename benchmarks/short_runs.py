@@ -28,7 +28,7 @@ import argparse, ast, json, shlex, statistics, sys, time
 from pathlib import Path
 import torch
 
-from depthpose_nb import training
+from depthpose_nb import checkpoint, training
 
 
 def parse_run(spec: str):
@@ -48,8 +48,7 @@ def load_run(cfg, out_dir):
     "(cfg, device, depth_net, pose_net, test datasets) of a run folder, the networks from its last checkpoint."
     cfg = training.validate(cfg)
     dev = training.resolve_device(cfg.device)
-    dn, pn = training.build_models(cfg, dev)
-    training.load_checkpoint(Path(out_dir) / 'checkpoints' / 'last.pt', cfg, dn, pn)
+    dn, pn, _ = checkpoint.load_models(Path(out_dir) / 'checkpoints' / 'last.pt', dev)
     return cfg, dev, dn, pn, training.prepare_data(cfg)[1]
 
 

@@ -3,13 +3,15 @@
     .venv/bin/python benchmarks/step_time.py --height 192 --width 640 --batch-size 4 --steps 6 --out runs/bench/step_time.json
 
 A preset may carry TrainConfig overrides, as in benchmarks/short_runs.py: `--presets baseline full full:source_depth_grad=False`
-times what Eq. (6)'s gradient through the source depths costs. Each preset trains fresh networks on the same batch of the synthetic benchmark (--data-path) for
---steps steps after --warmup steps; the median step time is reported. The default benchmark is rendered if missing. Alternating
+times what Eq. (6)'s gradient through the source depths costs. Each preset runs `training.train` (the run's own loop) from
+fresh networks on sequence 00 of the synthetic benchmark (--data-path), with its own objective from the first step (no
+warm-up), for --warmup + --steps steps; the median time of the last --steps `train_step` calls (logged per step,
+data loading excluded) is reported. The default benchmark is rendered if missing. Alternating
 presets alternate depth and pose steps, whose times differ by ~2x: the median of such a two-peaked sample is not a typical
 step, so their `median_s` is the mean of the median depth step and the median pose step (the kinds alternate 1:1; both
 medians are recorded too). Numbers depend on the machine: the JSON records it.
 """
-import argparse, json, os, platform, statistics, sys, time
+import argparse, json, os, platform, statistics, sys, tempfile, time
 from pathlib import Path
 import torch
 
@@ -38,35 +40,33 @@ def main(argv=None):
     specs = {name: parse_run(name) for name in a.presets}       # a bad preset fails now, before any work
     dev = training.resolve_device(a.device)
     cfg0 = training.validate(dict(ablation='baseline', height=a.height, width=a.width, batch_size=a.batch_size,
-                                  data_path=a.data_path, train_sequences=('00',), progress=False, precision=a.precision))
+                                  data_path=a.data_path, train_sequences=('00',), progress=False, precision=a.precision,
+                                  device=a.device))
     train_ds, _ = training.prepare_data(cfg0)
     batch = torch.utils.data.default_collate([train_ds[i] for i in range(a.batch_size)])
-    batch = training._to(batch, dev)
+    batch = {k: v.to(dev) if torch.is_tensor(v) else v for k, v in batch.items()}
     sync = torch.cuda.synchronize if dev.type == 'cuda' else (lambda: None)
     res = dict(machine=dict(platform=platform.platform(), processor=platform.processor(), torch=torch.__version__,
                             threads=torch.get_num_threads(), device=str(dev)),
                settings=vars(a), presets={})
+    n = a.warmup + a.steps
     for name in a.presets:
         preset, over = specs[name]
-        cfg = training.validate({**training.asdict(cfg0), 'ablation': preset, **over})
-        torch.manual_seed(0)
-        dn, pn = training.build_models(cfg, dev)
-        opts = dict(depth=torch.optim.Adam(dn.parameters(), cfg.lr), pose=torch.optim.Adam(pn.parameters(), cfg.lr))
-        state = dict(step=0)
-        def one():
-            which = training.networks_to_train(state['step'], 0, training.policy_of(cfg))
-            training.train_step(batch, dn, pn, opts, cfg, which); sync(); state['step'] += 1
-        timed(one, a.warmup)
-        first = state['step']
-        med, ts = timed(one, a.steps)
-        rec = dict(median_s=med, times_s=ts)
+        # the run's own loop (training.train), one epoch of n steps from fresh networks, the preset's objective from the
+        # first step; each step's train_step time is in log.jsonl (`seconds`), data loading excluded
+        with tempfile.TemporaryDirectory(prefix='step_time_') as d:
+            cfg = training.validate({**training.asdict(cfg0), 'ablation': preset, 'out_dir': d, 'resume': False,
+                                     'epochs': 2, 'steps_per_epoch': n, 'log_every': 1, 'eval_untrained': False,
+                                     'ckpt_every_steps': 0, 'warmup_steps': 0, 'automask_warmup_steps': 0, **over})
+            training.train(cfg, max_steps=n)
+            log = [json.loads(l) for l in (Path(d) / 'log.jsonl').read_text().splitlines()][a.warmup:]
+        ts, kinds = [r['seconds'] for r in log], [r['trained'] for r in log]
+        rec = dict(median_s=statistics.median(ts), times_s=ts)
         if training.policy_of(cfg) == 'alternate':
-            kinds = [training.networks_to_train(first + i, 0, 'alternate')[0] for i in range(len(ts))]
             by = {k: statistics.median([t for t, kk in zip(ts, kinds) if kk == k]) for k in ('depth', 'pose') if k in kinds}
             rec.update({f'median_{k}_step_s': v for k, v in by.items()}, median_s=statistics.mean(by.values()))
         res['presets'][name] = rec
-        med = rec['median_s']
-        print(f"{name:20s} {med:7.3f} s/step", flush=True)
+        print(f"{name:20s} {rec['median_s']:7.3f} s/step", flush=True)
     base = res['presets'].get('baseline', {}).get('median_s')
     if base:
         for v in res['presets'].values(): v['relative_to_baseline'] = v['median_s'] / base

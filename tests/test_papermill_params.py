@@ -1,6 +1,6 @@
 """papermill `-p` values must reach the tagged `parameters` cell of nbs/train.ipynb (nbdev_clean must not strip the tag),
 and bad parameters must fail with a message listing what is valid."""
-import json, subprocess, sys
+import ast, dataclasses, json, subprocess, sys
 from pathlib import Path
 import nbformat, pytest
 
@@ -14,6 +14,21 @@ def test_parameters_cell_is_tagged():
     assert len(tagged) == 1, 'train.ipynb needs exactly one cell tagged "parameters"'
     assert 'ablation =' in tagged[0].source and 'smoke =' in tagged[0].source
 
+def parameters_cell_values() -> dict:
+    "The tagged parameters cell of train.ipynb as a dict (it is plain assignments of literals)."
+    nb = nbformat.read(NB, as_version=4)
+    cell = next(c for c in nb.cells if 'parameters' in c.metadata.get('tags', []))
+    tree = ast.parse(cell.source)
+    return {n.targets[0].id: ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)}
+
+def test_every_config_field_is_a_parameter():
+    "one parameter per TrainConfig field, and the notebook's defaults are TrainConfig's (fails when a field is added)"
+    from depthpose_nb import config
+    values = parameters_cell_values()
+    fields = [f.name for f in dataclasses.fields(config.TrainConfig)]
+    assert sorted(values) == sorted(fields), (set(fields) - set(values), set(values) - set(fields))
+    assert config.config_from_params(values) == config.TrainConfig()
+
 def run_pm(tmp_path, *params):
     args = [str(BIN / 'papermill'), str(NB), str(tmp_path / 'out.ipynb'), '--cwd', str(ROOT), '-k', 'python3']
     for k, v in params: args += ['-p', k, str(v)]
@@ -21,11 +36,12 @@ def run_pm(tmp_path, *params):
 
 def test_p_values_reach_the_run(tmp_path):
     out = tmp_path / 'run'
-    r = run_pm(tmp_path, ('smoke', True), ('ablation', 'l3d_log'), ('seed', 7), ('out_dir', out),
+    r = run_pm(tmp_path, ('smoke', True), ('ablation', 'l3d_log'), ('seed', 7), ('out_dir', out), ('pose_net', 'resnet'),
                ('data_path', tmp_path / 'data' / 'synthetic'))
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     cfg = json.loads((out / 'config.json').read_text())
     assert cfg['config']['ablation'] == 'l3d_log' and cfg['config']['seed'] == 7 and cfg['config']['smoke'] is True
+    assert cfg['config']['pose_net'] == 'resnet'                  # a field that only the full parameter list reaches
     assert cfg['ablation']['terms']['l3d'] == 'log' and cfg['ablation']['terms']['ep'] is False
     m = json.loads((out / 'metrics.json').read_text())
     assert 'abs_rel' in m['final']['mean']

@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# GPU check, one call on a CUDA machine (about 5-8 minutes), from the repository root:
+#
+#     bash benchmarks/gpu_check.sh [OUT_DIR]          # default runs/gpu_check; PY=python to use another interpreter
+#
+# 1. the notebook cells flagged `#| cuda` (nbdev_test --flags cuda) of every notebook that has them;
+# 2. benchmarks/step_time.py for baseline and full at 640x192, batch 4, in fp32 and in bf16 (ratios: full / baseline);
+# 3. a smoke training run of nbs/train.ipynb on the GPU (papermill, -p device cuda).
+# Everything lands in OUT_DIR/gpu_check.json (each part: ok, seconds, and its numbers or the tail of its output);
+# a part that fails does not stop the others.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+OUT=${1:-runs/gpu_check}; PY=${PY:-.venv/bin/python}; BIN=$(dirname "$PY")
+mkdir -p "$OUT"
+part() {   # part NAME TIMEOUT_S COMMAND...: run it, record ok / seconds / log
+  local name=$1 limit=$2; shift 2
+  local t0=$(date +%s)
+  timeout "$limit" "$@" > "$OUT/$name.log" 2>&1; local rc=$?
+  echo "{\"rc\": $rc, \"seconds\": $(( $(date +%s) - t0 ))}" > "$OUT/$name.status.json"
+}
+nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > "$OUT/gpu.txt" 2>&1
+for nb in $(grep -l '#| cuda' nbs/*.ipynb); do
+  part "cuda_cells_$(basename "$nb" .ipynb)" 180 "$BIN/nbdev_test" --flags cuda --path "$nb"
+done
+for prec in fp32 bf16; do
+  part "step_time_$prec" 150 "$PY" benchmarks/step_time.py --device cuda --height 192 --width 640 --batch-size 4 \
+       --steps 6 --warmup 2 --presets baseline full --precision "$prec" --out "$OUT/step_time_$prec.json"
+done
+part smoke_train 150 "$BIN/papermill" nbs/train.ipynb "$OUT/smoke_train.ipynb" -p smoke True -p device cuda \
+     -p out_dir "$OUT/smoke_run" -p data_path "$OUT/data/synthetic"
+"$PY" - "$OUT" <<'PY'
+import json, sys
+from pathlib import Path
+out = Path(sys.argv[1]); res = dict(gpu=(out / 'gpu.txt').read_text().strip(), parts={})
+for st in sorted(out.glob('*.status.json')):
+    name = st.name[:-len('.status.json')]; s = json.loads(st.read_text())
+    rec = dict(ok=s['rc'] == 0, rc=s['rc'], seconds=s['seconds'], log_tail=(out / f'{name}.log').read_text()[-1500:])
+    num = out / f'{name}.json'
+    if num.exists():
+        t = json.loads(num.read_text()); p = t.get('presets', {})
+        rec['median_s'] = {k: v['median_s'] for k, v in p.items()}
+        if 'baseline' in p and 'full' in p: rec['full_over_baseline'] = p['full']['median_s'] / p['baseline']['median_s']
+    if name == 'smoke_train':
+        m = out / 'smoke_run' / 'metrics.json'
+        if m.exists(): rec['final_mean'] = json.loads(m.read_text())['final']['mean']
+    res['parts'][name] = rec
+(out / 'gpu_check.json').write_text(json.dumps(res, indent=1))
+print(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != 'log_tail'} for k, v in res['parts'].items()}, indent=1))
+print(f"wrote {out / 'gpu_check.json'}")
+PY
