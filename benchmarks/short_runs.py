@@ -89,7 +89,13 @@ def median_test_depth(cfg, out_dir, frames):
 
 
 def this_command() -> str:
-    return ' '.join(shlex.quote(x) for x in ['.venv/bin/python', 'benchmarks/short_runs.py', *sys.argv[1:]])
+    "The command line, and the commit of the code it ran (a file may gather runs of several commands)."
+    import subprocess
+    try: rev = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True, text=True,
+                              cwd=Path(__file__).parent).stdout.strip()
+    except OSError: rev = ''
+    cmd = ' '.join(shlex.quote(x) for x in ['.venv/bin/python', 'benchmarks/short_runs.py', *sys.argv[1:]])
+    return f"{cmd}` at commit `{rev}" if rev else cmd
 
 
 def previous_results(out: Path, specs) -> tuple:

@@ -22,9 +22,9 @@ from .checkpoint import (CKPT_FORMAT, architecture, build_networks, rng_state, s
 
 # %% auto #0
 __all__ = ['DEPTH_TERMS', 'POSE_TERMS', 'ODOM_TRAIN', 'networks_to_train', 'step_plan', 'pose_from_net', 'predict_poses',
-           'motion_depth_stats', 'depth_pyramid', 'compute_terms', 'combine', 'train_step', 'benchmark_settings',
-           'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models',
-           'run_config_record', 'batches_per_epoch', 'dry_run', 'train']
+           'motion_depth_stats', 'depth_pyramid', 'compute_terms', 'combine', 'objective_terms', 'train_step',
+           'benchmark_settings', 'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head',
+           'init_disparity_bias', 'build_models', 'run_config_record', 'batches_per_epoch', 'dry_run', 'train']
 
 # %% ../nbs/12_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -192,14 +192,22 @@ class _Frozen:
             for k, v in self.net.named_buffers(): v.copy_(self.buffers[k])
         self.net.train(self.was_training)
 
+def objective_terms(ab: Ablation, which: str) -> Ablation:
+    """Helper: the preset `ab` with only the terms of the objective `which` on: Eq. (16) (`'depth'`) has no L_ep and no
+    L_sub, Eq. (15) (`'pose'`) no L_3D and no L_lr, so an alternating step does not compute them (the depth step skips the
+    ICP search); `'joint'` keeps every term of the preset."""
+    if which == 'depth': return dataclasses.replace(ab, ep=False, sub=False)
+    if which == 'pose': return dataclasses.replace(ab, l3d=None, lr=False)
+    if which != 'joint': raise ValueError(f"which must be 'depth', 'pose' or 'joint', got {which!r}")
+    return ab
+
 def train_step(batch, depth_net, pose_net, optimizers: dict, cfg: TrainConfig, train: tuple, generator=None,
                ablation: str | None = None, automask: bool = True) -> dict:
     """Helper (Sec. III-D): one optimisation step of the networks named in `train` ('depth', 'pose' or both), with the
     terms of `ablation` (default `cfg.ablation`), Eq. (3) with (`automask=True`) or without the auto-mask.
     Returns the unweighted terms (floats) and the loss that was minimised."""
-    ab = get_ablation(ablation or cfg.ablation)
     which = 'joint' if len(train) == 2 else train[0]
-    if which == 'depth' and ab.ep: ab = dataclasses.replace(ab, ep=False)   # Eq. (16) has no L_ep: skip its ICP search
+    ab = objective_terms(get_ablation(ablation or cfg.ablation), which)
     nets = dict(depth=depth_net, pose=pose_net)
     with contextlib.ExitStack() as stack:                    # the net not in `train` runs forward only (see _Frozen)
         run = {n: net.train() if n in train else stack.enter_context(_Frozen(net)) for n, net in nets.items()}
@@ -387,7 +395,7 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
         history.append(dict(epoch=0, step=0, test=evaluate(depth_net, pose_net, tests, cfg, device, cfg.eval_frames)))
     n_batches = batches_per_epoch(cfg, len(train_ds))
     if n_batches == 0: raise ValueError(f"{len(train_ds)} training snippets < batch_size {cfg.batch_size}; lower batch_size")
-    steps_done, log, epoch, pos = 0, open(out / 'log.jsonl', 'a'), epoch0, skip
+    steps_done, log, epoch, pos, latest = 0, open(out / 'log.jsonl', 'a'), epoch0, skip, {}
     try:
         for epoch in range(epoch0, cfg.epochs):
             train_ds.set_epoch(epoch)
@@ -409,7 +417,8 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
                 for k, v in r.items():
                     if isinstance(v, float): sums[k] = sums.get(k, 0.) + v; counts[k] = counts.get(k, 0) + 1
                 bar.set_postfix(loss=f"{r['loss']:.4f}", ph=f"{r['ph']:.4f}")
-                if step % cfg.log_every == 0: log.write(json.dumps(dict(step=step, epoch=epoch, **r)) + '\n'); log.flush()
+                latest.update(r)                 # alternating steps compute different terms: log each one's latest value
+                if step % cfg.log_every == 0: log.write(json.dumps(dict(step=step, epoch=epoch, **latest)) + '\n'); log.flush()
                 if cfg.ckpt_every_steps and step % cfg.ckpt_every_steps == 0:
                     save_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers, epoch, step, b + 1, history, gen)
                 if max_steps and steps_done >= max_steps:
