@@ -6,7 +6,7 @@ A preset may carry TrainConfig overrides, as in benchmarks/short_runs.py: `--pre
 times what Eq. (6)'s gradient through the source depths costs. Each preset runs `training.train` (the run's own loop) from
 fresh networks on sequence 00 of the synthetic benchmark (--data-path), with its own objective from the first step (no
 warm-up), for --warmup + --steps steps; the median time of the last --steps `train_step` calls (logged per step,
-data loading excluded) is reported. The default benchmark is rendered if missing. Alternating
+data loading excluded) is reported, in --out (JSON) and a Markdown table beside it (.md) that names the command and commit. The default benchmark is rendered if missing. Alternating
 presets alternate depth and pose steps, whose times differ by ~2x: the median of such a two-peaked sample is not a typical
 step, so their `median_s` is the mean of the median depth step and the median pose step (the kinds alternate 1:1; both
 medians are recorded too). Numbers depend on the machine: the JSON records it.
@@ -90,7 +90,32 @@ def main(argv=None):
         res['eq13_9x9_one_pair_s'], _ = timed(lambda: epipolar.subspace_loss(E1, lam=c.sub_lambda), 20)
     print(json.dumps({k: v for k, v in res.items() if k != 'presets'}, indent=1, default=str))
     out = Path(a.out); out.parent.mkdir(parents=True, exist_ok=True); out.write_text(json.dumps(res, indent=1, default=str))
-    print(f"wrote {out}")
+    out.with_suffix('.md').write_text(markdown(res, this_command()))
+    print(f"wrote {out} and {out.with_suffix('.md')}")
+
+
+def this_command() -> str:
+    "The command line and the commit of the code it ran."
+    import shlex, subprocess
+    try: rev = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True, text=True,
+                              cwd=Path(__file__).parent).stdout.strip()
+    except OSError: rev = ''
+    cmd = ' '.join(shlex.quote(x) for x in ['.venv/bin/python', 'benchmarks/step_time.py', *sys.argv[1:]])
+    return f"`{cmd}`" + (f" at commit `{rev}`" if rev else '')
+
+
+def markdown(res: dict, command: str) -> str:
+    "The table of a result: each preset's median step time (s) and its ratio to baseline, with the machine and the command."
+    m = res['machine']
+    lines = [f"Written by {command} ({m['device']}, torch {m['torch']}, {m['threads']} threads, {m['processor'] or m['platform']}). "
+             "Median seconds per train_step; an alternating preset: the mean of its median depth and pose step.", '',
+             '| preset | s/step | depth step | pose step | x baseline |', '|---|---|---|---|---|']
+    f = lambda v: f'{v:.3f}' if isinstance(v, (int, float)) else '-'
+    for name, r in res['presets'].items():
+        lines.append(f"| `{name}` | {f(r['median_s'])} | {f(r.get('median_depth_step_s'))} | {f(r.get('median_pose_step_s'))} | "
+                     f"{f(r.get('relative_to_baseline'))} |")
+    lines += ['', f"ICP per step {f(res.get('icp_per_step_s'))} s; Eq. (13) per step {f(res.get('eq13_per_step_s'))} s."]
+    return '\n'.join(lines) + '\n'
 
 
 if __name__ == '__main__':

@@ -14,3 +14,13 @@ def test_bad_presets_fail_first(tmp_path):
     with pytest.raises(SystemExit, match='field=value'):
         step_time.main(['--presets', 'full:source_depth_grad', '--data-path', str(missing)])
     assert not missing.exists()
+
+
+def test_markdown_table():
+    res = dict(machine=dict(device='cpu', torch='2', threads=2, processor='x', platform='p'),
+               presets=dict(baseline=dict(median_s=2.0, relative_to_baseline=1.0),
+                            full=dict(median_s=3.0, median_depth_step_s=4.0, median_pose_step_s=2.0, relative_to_baseline=1.5)),
+               icp_per_step_s=0.3, eq13_per_step_s=1e-4)
+    md = step_time.markdown(res, '`cmd`')
+    assert md.startswith('Written by `cmd` (cpu, torch 2, 2 threads, x)')
+    assert '| `full` | 3.000 | 4.000 | 2.000 | 1.500 |' in md and '| `baseline` | 2.000 | - | - | 1.000 |' in md
