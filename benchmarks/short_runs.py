@@ -88,13 +88,18 @@ def median_test_depth(cfg, out_dir, frames):
     return statistics.median(meds)
 
 
-def this_command() -> str:
-    "The command line, and the commit of the code it ran (a file may gather runs of several commands)."
+def command_and_commit(script: str) -> tuple:
+    "(the command line of this call of `script`, the short commit of the code it runs; '' outside a git checkout)."
     import subprocess
     try: rev = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True, text=True,
                               cwd=Path(__file__).parent).stdout.strip()
     except OSError: rev = ''
-    cmd = ' '.join(shlex.quote(x) for x in ['.venv/bin/python', 'benchmarks/short_runs.py', *sys.argv[1:]])
+    return ' '.join(shlex.quote(x) for x in ['.venv/bin/python', script, *sys.argv[1:]]), rev
+
+
+def this_command() -> str:
+    "The command line, and the commit of the code it ran (a file may gather runs of several commands)."
+    cmd, rev = command_and_commit('benchmarks/short_runs.py')
     return f"{cmd}` at commit `{rev}" if rev else cmd
 
 

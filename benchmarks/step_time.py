@@ -18,7 +18,7 @@ import torch
 from depthpose_nb import training, networks, icp, epipolar, geometry, photometric
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from short_runs import parse_run          # 'NAME' or 'NAME:field=value,...'
+from short_runs import parse_run, command_and_commit     # 'NAME' or 'NAME:field=value,...'; the command line
 
 
 def timed(fn, n):
@@ -96,11 +96,7 @@ def main(argv=None):
 
 def this_command() -> str:
     "The command line and the commit of the code it ran."
-    import shlex, subprocess
-    try: rev = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True, text=True,
-                              cwd=Path(__file__).parent).stdout.strip()
-    except OSError: rev = ''
-    cmd = ' '.join(shlex.quote(x) for x in ['.venv/bin/python', 'benchmarks/step_time.py', *sys.argv[1:]])
+    cmd, rev = command_and_commit('benchmarks/step_time.py')
     return f"`{cmd}`" + (f" at commit `{rev}`" if rev else '')
 
 
