@@ -19,7 +19,7 @@ __all__ = ['CKPT_FORMAT', 'OLD_CKPT_FORMATS', 'ARCHITECTURE_KEYS', 'check_checkp
            'load_checkpoint', 'load_models']
 
 # %% ../nbs/11_checkpoint.ipynb #d3bc5d0c
-CKPT_FORMAT = 'depthpose_nb/2'   # 2: the pose net is given temporally ordered pairs ("Which pair the pose network sees", 12_training)
+CKPT_FORMAT = 'depthpose_nb/2'   # 2: the pose net is given temporally ordered pairs ("Which pair the pose network sees", 13_training)
 OLD_CKPT_FORMATS = {'depthpose_nb/1': "its pose network was trained on (target, source) pairs, before the switch to temporally "
                     "ordered pairs, so its poses would be misread (its depth network alone is still usable by loading "
                     "state['depth_net'] by hand)"}

@@ -63,7 +63,7 @@ def get_ablation(name: str) -> Ablation:
     return ABLATIONS[name]
 
 # %% ../nbs/10_config.ipynb #6521dc5d
-DATASETS = ('synthetic', 'kitti', 'kitti_odom', 'cityscapes')   # real-data layouts: see 13_kitti and data_scripts/
+DATASETS = ('synthetic', 'kitti', 'kitti_odom', 'cityscapes')   # real-data layouts: see 14_kitti and data_scripts/
 POLICIES = ('joint', 'alternate')
 SCHEDULES = ('step', 'k_steps', 'epoch')
 

@@ -85,13 +85,16 @@ def consistency_residual(d_c, d_p, form='log', min_depth=1e-3):
     return (a - b).abs() / (a + b)
 
 # %% ../nbs/07_consistency3d.ipynb #0ade69d6
-def depth_consistency_map(depth_t, depth_s, T, K, inv_K, form='log', min_depth=1e-3, interp='depth'):
-    "Eq. (6) for one source, per pixel: compare the computed depth D_c of `T Q_t` with the source depth `depth_s` bilinearly sampled at p_s'. `depth_t, depth_s (B,1,H,W)` m, `T (B,4,4)` target -> source, `K, inv_K (B,3,3)`. `form` in 'log' (default), 'plain', 'normalized', 'point' (3-D point distance, m). `interp='depth'` (paper) samples depth, `'inverse'` samples 1/depth (exact on planes). Returns `(err (B,1,H,W)` >= 0, 0 where invalid, `valid (B,1,H,W)` float 0/1)."
+def depth_consistency_map(depth_t, depth_s, T, K, inv_K, form='log', min_depth=1e-3, interp='depth', reprojected=None):
+    "Eq. (6) for one source, per pixel: compare the computed depth D_c of `T Q_t` with the source depth `depth_s` bilinearly sampled at p_s'. `depth_t, depth_s (B,1,H,W)` m, `T (B,4,4)` target -> source, `K, inv_K (B,3,3)`. `form` in 'log' (default), 'plain', 'normalized', 'point' (3-D point distance, m). `interp='depth'` (paper) samples depth, `'inverse'` samples 1/depth (exact on planes). `reprojected=(pix (B,2,H,W), z (B,1,H,W))`: p_s' and D_c already computed by `geometry.reproject` of the same depth and pose (training computes them once per batch); the result is the same. Returns `(err (B,1,H,W)` >= 0, 0 where invalid, `valid (B,1,H,W)` float 0/1)."
     if form not in CONSISTENCY_FORMS: raise ValueError(f'form must be one of {CONSISTENCY_FORMS}, got {form!r}')
     if interp not in ('depth', 'inverse'): raise ValueError(f"interp must be 'depth' or 'inverse', got {interp!r}")
     _check_depth('depth_t', depth_t); _check_depth('depth_s', depth_s)
     if depth_s.shape[0] != depth_t.shape[0]: raise ValueError(f'depth_s batch {depth_s.shape[0]} != depth_t batch {depth_t.shape[0]}')
-    pix, d_c = computed_source_depth(depth_t, T, K, inv_K, min_depth)
+    if reprojected is None: pix, d_c = computed_source_depth(depth_t, T, K, inv_K, min_depth)
+    else:                                              # as computed_source_depth: the principal point behind the camera
+        pix, d_c = reprojected
+        pix = torch.where(d_c > min_depth, pix, K[:, :2, 2, None, None].to(pix.dtype).expand_as(pix))
     if interp == 'depth': d_p, _ = sample_image(depth_s, pix, padding_mode='border')
     else: d_p = 1 / sample_image(1 / depth_s.clamp(min=min_depth), pix, padding_mode='border')[0]
     Hs, Ws = depth_s.shape[-2:]
@@ -108,8 +111,8 @@ def depth_consistency_map(depth_t, depth_s, T, K, inv_K, form='log', min_depth=1
     return err, valid.to(depth_t.dtype)
 
 # %% ../nbs/07_consistency3d.ipynb #ead9d0d1
-def structural_consistency_loss(depth_t, depths_s, Ts, K, inv_K, form='log', norm='l1', reduce_min=True, mask=None, min_depth=1e-3, interp='depth'):
-    "Eq. (6): 3-D structural consistency of `depth_t (B,1,H,W)` with `depths_s (B,S,1,H,W)` (m) under poses `Ts (B,S,4,4)` (target -> source s), `K, inv_K (B,3,3)`. Per pixel the error e of `form` ('log' default), `norm` 'l1' (e, default) or 'l2' (e^2), min over valid sources (`reduce_min`, else mean). `mask (B,1,H,W)` (e.g. the photometric auto-mask) multiplies the validity; `interp` as in `depth_consistency_map`. Returns `(loss` scalar = mean over valid pixels, `per_pixel (B,1,H,W)`, `valid (B,1,H,W)` float, mask included)."
+def structural_consistency_loss(depth_t, depths_s, Ts, K, inv_K, form='log', norm='l1', reduce_min=True, mask=None, min_depth=1e-3, interp='depth', reprojected=None):
+    "Eq. (6): 3-D structural consistency of `depth_t (B,1,H,W)` with `depths_s (B,S,1,H,W)` (m) under poses `Ts (B,S,4,4)` (target -> source s), `K, inv_K (B,3,3)`. Per pixel the error e of `form` ('log' default), `norm` 'l1' (e, default) or 'l2' (e^2), min over valid sources (`reduce_min`, else mean). `mask (B,1,H,W)` (e.g. the photometric auto-mask) multiplies the validity; `interp` as in `depth_consistency_map`; `reprojected=(pix (B,S,2,H,W), z (B,S,1,H,W))` p_s' and D_c per source, if already computed. Returns `(loss` scalar = mean over valid pixels, `per_pixel (B,1,H,W)`, `valid (B,1,H,W)` float, mask included)."
     if norm not in ('l1', 'l2'): raise ValueError(f"norm must be 'l1' or 'l2', got {norm!r}")
     _check_depth('depth_t', depth_t)
     B, _, H, W = depth_t.shape
@@ -119,7 +122,11 @@ def structural_consistency_loss(depth_t, depths_s, Ts, K, inv_K, form='log', nor
     if Ts.dim() != 4 or Ts.shape[:2] != (B, S) or Ts.shape[2:] != (4, 4):
         raise ValueError(f'Ts must be (B,S,4,4) = ({B},{S},4,4), one pose per source, got {tuple(Ts.shape)}')
     if mask is not None and mask.shape != (B, 1, H, W): raise ValueError(f'mask must be (B,1,H,W) = {(B, 1, H, W)}, got {tuple(mask.shape)}')
-    maps = [depth_consistency_map(depth_t, depths_s[:, s], Ts[:, s], K, inv_K, form, min_depth, interp) for s in range(S)]
+    if reprojected is not None and (reprojected[0].shape != (B, S, 2, H, W) or reprojected[1].shape != (B, S, 1, H, W)):
+        raise ValueError(f'reprojected must be (pix (B,S,2,H,W), z (B,S,1,H,W)) = {(B, S, 2, H, W)}, {(B, S, 1, H, W)}, got '
+                         f'{tuple(reprojected[0].shape)}, {tuple(reprojected[1].shape)}')
+    rep = [None] * S if reprojected is None else [(reprojected[0][:, s], reprojected[1][:, s]) for s in range(S)]
+    maps = [depth_consistency_map(depth_t, depths_s[:, s], Ts[:, s], K, inv_K, form, min_depth, interp, rep[s]) for s in range(S)]
     err = torch.stack([m[0] for m in maps], 1)                        # (B, S, 1, H, W)
     val = torch.stack([m[1] for m in maps], 1) > 0
     if norm == 'l2': err = err.square()

@@ -396,7 +396,7 @@ class PoseNet(nn.Module):
     (num_layers, weights apply). forward(first (B,3,H,W), second (B,3,H,W), float32 in [0,1]) -> (B,6)
     pose vector [axis-angle (rad), translation] of T_{first->second}, mapping first-camera points into the second
     camera, x0.01. Training and evaluation pass temporally ordered pairs, first = the earlier frame
-    (`training.pose_from_net`, `training.predict_poses`)."""
+    (`losses.pose_from_net`, `losses.predict_poses`)."""
     def __init__(self, kind: str = 'cnn', num_layers: int = 18, weights=None):
         super().__init__()
         if kind not in POSE_KINDS:
