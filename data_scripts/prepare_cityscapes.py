@@ -12,7 +12,7 @@ layout OUT/leftImg8bit_sequence/SPLIT/CITY/..., OUT/camera/SPLIT/CITY/.... It ne
 import argparse, shutil, sys
 from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from depthpose_nb import kitti as K
+from depthpose_nb import cityscapes, download
 
 
 def main(argv=None):
@@ -28,34 +28,34 @@ def main(argv=None):
         print('Cityscapes requires a login (https://www.cityscapes-dataset.com/downloads/): download the archives yourself'
               ' and pass them with --archive.')
         need = 0
-        for name, size in K.CITYSCAPES_ARCHIVES.items():
+        for name, size in download.CITYSCAPES_ARCHIVES.items():
             a = given.get(name)
-            print(f'  {name} (about {K.format_bytes(size)}): ' + (f'given: {a}' if a else 'not given'))
+            print(f'  {name} (about {download.format_bytes(size)}): ' + (f'given: {a}' if a else 'not given'))
         for name, a in given.items():
             if not a.is_file(): print(f'  {a}: MISSING'); continue
-            try: n = K.archive_members_size(a)
+            try: n = download.archive_members_size(a)
             except Exception as e: print(f'  {a}: unreadable ({e})'); continue
             need += n
-            print(f'  [{K.archive_state(a, args.out)}] {a}: {K.format_bytes(a.stat().st_size)}, '
-                  f'{K.format_bytes(n)} uncompressed')
+            print(f'  [{download.archive_state(a, args.out)}] {a}: {download.format_bytes(a.stat().st_size)}, '
+                  f'{download.format_bytes(n)} uncompressed')
         free = shutil.disk_usage(next(q for q in [args.out.absolute(), *args.out.absolute().parents] if q.exists())).free
-        if not given: need = sum(K.CITYSCAPES_ARCHIVES.values())
-        print(f'\nDisk needed at {args.out}: {K.format_bytes(need)} ' + ('(exact uncompressed size of the given archives)'
-              if given else '(about: the archives\' sizes; exact once they are given)') + f'; free: {K.format_bytes(free)}.'
+        if not given: need = sum(download.CITYSCAPES_ARCHIVES.values())
+        print(f'\nDisk needed at {args.out}: {download.format_bytes(need)} ' + ('(exact uncompressed size of the given archives)'
+              if given else '(about: the archives\' sizes; exact once they are given)') + f'; free: {download.format_bytes(free)}.'
               + ('  WARNING: not enough free space.' if free < need else ''))
         print(f'Result: {args.out}/leftImg8bit_sequence/SPLIT/CITY/..., {args.out}/camera/SPLIT/CITY/... '
-              f'(read by depthpose_nb.kitti.CityscapesSequences).')
+              f'(read by depthpose_nb.cityscapes.CityscapesSequences).')
         return 0
     if not args.archive: raise SystemExit('pass the downloaded archives with --archive (see --help)')
     for a in args.archive:
         if not a.is_file(): raise SystemExit(f'archive not found: {a}')
-        if K.archive_state(a, args.out) == 'extracted': print(f'{a.name}: already extracted'); continue
-        print(f'{a.name}: verifying'); K.verify_archive(a)
-        K.check_disk_space(args.out, K.archive_members_size(a))
-        print(f'{a.name}: extracting'); K.extract_archive(a, args.out)
+        if download.archive_state(a, args.out) == 'extracted': print(f'{a.name}: already extracted'); continue
+        print(f'{a.name}: verifying'); download.verify_archive(a)
+        download.check_disk_space(args.out, download.archive_members_size(a))
+        print(f'{a.name}: extracting'); download.extract_archive(a, args.out)
     for split in ('train', 'val', 'test'):
         if (args.out / 'leftImg8bit_sequence' / split).is_dir():
-            print(f'{split}: {len(K.cityscapes_frames(args.out, split))} snippets')
+            print(f'{split}: {len(cityscapes.cityscapes_frames(args.out, split))} snippets')
     return 0
 
 

@@ -13,7 +13,7 @@ Data licence: KITTI is CC BY-NC-SA 3.0 (https://www.cvlibs.net/datasets/kitti/ev
 import argparse, shutil, sys
 from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from depthpose_nb import kitti as K
+from depthpose_nb import download, kitti
 
 
 def main(argv=None):
@@ -21,24 +21,24 @@ def main(argv=None):
     p.add_argument('--out', type=Path, default=Path('data/kitti_odometry'), help='output folder')
     p.add_argument('--dry-run', action='store_true', help='print the plan (URLs, sizes, disk, state) and exit; no network')
     p.add_argument('--keep-archives', action='store_true', help='keep the zips after extraction')
-    p.add_argument('--sequences', nargs='*', default=list(K.KITTI_ODOMETRY_FRAMES), help='sequences to verify (00-10)')
+    p.add_argument('--sequences', nargs='*', default=list(kitti.KITTI_ODOMETRY_FRAMES), help='sequences to verify (00-10)')
     args = p.parse_args(argv)
     arch = args.out / 'archives'
     if args.dry_run:
         print('KITTI odometry preparation plan (dry run: nothing is downloaded or written)\n')
-        for url, size in K.KITTI_ODOMETRY_ARCHIVES:
-            print(f'  [{K.archive_state(arch / url.split("/")[-1], args.out)}] {url} (about {K.format_bytes(size)})')
-        total = sum(s for _, s in K.KITTI_ODOMETRY_ARCHIVES)
+        for url, size in download.KITTI_ODOMETRY_ARCHIVES:
+            print(f'  [{download.archive_state(arch / url.split("/")[-1], args.out)}] {url} (about {download.format_bytes(size)})')
+        total = sum(s for _, s in download.KITTI_ODOMETRY_ARCHIVES)
         free = shutil.disk_usage(next(q for q in [args.out.absolute(), *args.out.absolute().parents] if q.exists())).free
-        print(f'\nExact sizes are read (HTTP HEAD) before each download. Disk needed: about {K.format_bytes(2 * total)} '
-              f'at the peak (archive + extracted), {K.format_bytes(total * (2 if args.keep_archives else 1))} after; '
-              f'free at {args.out}: {K.format_bytes(free)}.' + ('  WARNING: not enough free space.' if free < 2 * total else ''))
+        print(f'\nExact sizes are read (HTTP HEAD) before each download. Disk needed: about {download.format_bytes(2 * total)} '
+              f'at the peak (archive + extracted), {download.format_bytes(total * (2 if args.keep_archives else 1))} after; '
+              f'free at {args.out}: {download.format_bytes(free)}.' + ('  WARNING: not enough free space.' if free < 2 * total else ''))
         print(f'Result: {args.out / "dataset"} (sequences/NN, poses/NN.txt), checked for sequences {" ".join(args.sequences)} '
               f'with the published frame counts.')
         return 0
-    for url, _ in K.KITTI_ODOMETRY_ARCHIVES:
-        K.prepare_archive(url, arch, args.out, keep_archive=args.keep_archives, progress=True)
-    counts = K.check_odometry_root(args.out / 'dataset', args.sequences)
+    for url, _ in download.KITTI_ODOMETRY_ARCHIVES:
+        download.prepare_archive(url, arch, args.out, keep_archive=args.keep_archives, progress=True)
+    counts = kitti.check_odometry_root(args.out / 'dataset', args.sequences)
     print('Done:', ', '.join(f'{s}: {n} frames' for s, n in counts.items()), f'under {args.out / "dataset"}')
     return 0
 

@@ -18,7 +18,7 @@ Data licence: KITTI is CC BY-NC-SA 3.0 (https://www.cvlibs.net/datasets/kitti/);
 import argparse, shutil, sys, urllib.request
 from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from depthpose_nb import kitti as K
+from depthpose_nb import download, kitti
 
 
 def parse_args(argv=None):
@@ -35,9 +35,9 @@ def parse_args(argv=None):
     p.add_argument('--no-gt', action='store_true', help='skip the ground-truth export')
     p.add_argument('--offline-list', action='store_true', help='use the built-in archive list instead of fetching it')
     p.add_argument('--mirror', default=None,
-                   help=f'base URL replacing {K.KITTI_S3} (a mirror of the KITTI archives, same paths)')
+                   help=f'base URL replacing {download.KITTI_S3} (a mirror of the KITTI archives, same paths)')
     p.add_argument('--splits-url', default=None,
-                   help=f"base URL replacing {K.MONODEPTH2_RAW}splits/ for the split lists")
+                   help=f"base URL replacing {download.MONODEPTH2_RAW}splits/ for the split lists")
     p.add_argument('--no-splits', action='store_true', help='do not fetch the split lists (implies --no-gt)')
     p.add_argument('--drives', nargs='*', default=None,
                    help='only these drives/dates (substring match on the URL, e.g. 2011_09_26_drive_0002); calib zips '
@@ -53,12 +53,12 @@ def select(urls, drives):
 
 
 def split_plan(args):
-    base = args.splits_url or K.MONODEPTH2_RAW + 'splits/'
-    return [(base.rstrip('/') + '/' + name, args.out / 'splits' / name, n) for name, n in K.MONODEPTH2_SPLITS.items()]
+    base = args.splits_url or download.MONODEPTH2_RAW + 'splits/'
+    return [(base.rstrip('/') + '/' + name, args.out / 'splits' / name, n) for name, n in download.MONODEPTH2_SPLITS.items()]
 
 
 def mirror(args, urls):
-    return [args.mirror.rstrip('/') + '/' + u[len(K.KITTI_S3):] if args.mirror and u.startswith(K.KITTI_S3) else u
+    return [args.mirror.rstrip('/') + '/' + u[len(download.KITTI_S3):] if args.mirror and u.startswith(download.KITTI_S3) else u
             for u in urls]
 
 
@@ -67,21 +67,21 @@ def print_plan(args, urls):
     print('KITTI raw preparation plan (dry run: nothing is downloaded or written)\n')
     print(f'Archive list: {len(urls)} archives' + (f' selected by --drives from the 66' if args.drives else '')
           + ' of the built-in copy of monodepth2\'s splits/kitti_archives_to_download.txt.')
-    print(f'  Without --dry-run the list is fetched from {K.KITTI_ARCHIVE_LIST_URL} when the script runs'
+    print(f'  Without --dry-run the list is fetched from {download.KITTI_ARCHIVE_LIST_URL} when the script runs'
           + (' (disabled by --offline-list)' if args.offline_list else '') + ' and compared with the built-in copy.')
     print(f'Destination: {root}   downloads: {arch}\n')
     for u in urls:
-        print(f'  [{K.archive_state(arch / u.split("/")[-1], root)}] {u}')
-    need = K.KITTI_RAW_APPROX_BYTES * len([u for u in urls if 'drive' in u]) / 61
+        print(f'  [{download.archive_state(arch / u.split("/")[-1], root)}] {u}')
+    need = download.KITTI_RAW_APPROX_BYTES * len([u for u in urls if 'drive' in u]) / 61
     peak = need * (2 if args.keep_archives else 1.1)
     free = shutil.disk_usage(next(p for p in [args.out.absolute(), *args.out.absolute().parents] if p.exists())).free
     print(f'\nSizes: each archive\'s size is read (HTTP HEAD) before its download and checked against the free space;'
-          f' the whole list is about {K.format_bytes(K.KITTI_RAW_APPROX_BYTES)} of PNG (monodepth2 README).')
-    if args.annotated: peak += K.KITTI_DEPTH_ANNOTATED[1] * (2 if args.keep_archives else 1.1)
-    print(f'Disk needed: about {K.format_bytes(peak)} ('
+          f' the whole list is about {download.format_bytes(download.KITTI_RAW_APPROX_BYTES)} of PNG (monodepth2 README).')
+    if args.annotated: peak += download.KITTI_DEPTH_ANNOTATED[1] * (2 if args.keep_archives else 1.1)
+    print(f'Disk needed: about {download.format_bytes(peak)} ('
           + ('archives kept' if args.keep_archives else 'extracted data + one archive at a time')
           + (', PNG; --jpeg shrinks the images after each drive' if args.jpeg else '') + f'); '
-          f'free at {args.out}: {K.format_bytes(free)}.' + ('  WARNING: not enough free space.' if free < peak else ''))
+          f'free at {args.out}: {download.format_bytes(free)}.' + ('  WARNING: not enough free space.' if free < peak else ''))
     if not args.drives: print('  (--drives 2011_09_26_drive_0002 ... prepares a subset.)')
     if args.jpeg:
         print(f'JPEG: camera images converted to JPEG quality {args.jpeg_quality}, 4:2:0 chroma, PNGs deleted '
@@ -96,17 +96,17 @@ def print_plan(args, urls):
         print(f'\nGround truth: {gt} [{"exists" if gt.exists() else "missing"}]: 697 Velodyne depth maps '
               f'(velodyne_x values, pixel = round - 1: the standard export)')
     if args.annotated:
-        u, n = K.KITTI_DEPTH_ANNOTATED
-        print(f'Annotated GT: [{K.archive_state(arch / u.split("/")[-1], args.out / "data_depth_annotated")}] {u} '
-              f'(about {K.format_bytes(n)}), extracted to {args.out / "data_depth_annotated"} -> '
+        u, n = download.KITTI_DEPTH_ANNOTATED
+        print(f'Annotated GT: [{download.archive_state(arch / u.split("/")[-1], args.out / "data_depth_annotated")}] {u} '
+              f'(about {download.format_bytes(n)}), extracted to {args.out / "data_depth_annotated"} -> '
               f'{args.out / "splits" / "eigen_benchmark" / "gt_depths.npz"} (652 maps, uint16 PNG / 256)')
 
 
 def fetch_list(args):
-    builtin = K.kitti_raw_archive_urls()
+    builtin = download.kitti_raw_archive_urls()
     if args.offline_list: return builtin
-    with urllib.request.urlopen(K.KITTI_ARCHIVE_LIST_URL, timeout=60) as r:
-        fetched = K.parse_url_list(r.read().decode())
+    with urllib.request.urlopen(download.KITTI_ARCHIVE_LIST_URL, timeout=60) as r:
+        fetched = download.parse_url_list(r.read().decode())
     extra, gone = sorted(set(fetched) - set(builtin)), sorted(set(builtin) - set(fetched))
     if extra or gone:
         print(f'The public list differs from the built-in copy: +{len(extra)} / -{len(gone)} archives; using the public one.')
@@ -118,20 +118,20 @@ def fetch_list(args):
 def main(argv=None):
     args = parse_args(argv)
     if args.no_splits: args.no_gt = True
-    urls = mirror(args, select(K.kitti_raw_archive_urls(), args.drives))
+    urls = mirror(args, select(download.kitti_raw_archive_urls(), args.drives))
     if args.dry_run: print_plan(args, urls); return 0
     root, arch = args.out / 'kitti_raw', args.out / 'archives'
     urls = mirror(args, select(fetch_list(args), args.drives))
     for i, u in enumerate(urls, 1):
         print(f'[{i}/{len(urls)}]', end=' ')
-        K.prepare_archive(u, arch, root, keep_archive=args.keep_archives, progress=True)
+        download.prepare_archive(u, arch, root, keep_archive=args.keep_archives, progress=True)
         if args.jpeg and 'drive' in u:
             name = u.split('/')[-1][:-len('.zip')]
-            n = K.convert_images_to_jpeg(root / name[:10] / name, quality=args.jpeg_quality)
+            n = download.convert_images_to_jpeg(root / name[:10] / name, quality=args.jpeg_quality)
             if n: print(f'  converted {n} PNGs to JPEG')
     for url, dest, n in ([] if args.no_splits else split_plan(args)):
-        K.download_file(url, dest, require_size=False)
-        got = len(K.read_split(dest))
+        download.download_file(url, dest, require_size=False)
+        got = len(kitti.read_split(dest))
         if got != n:
             dest.unlink()
             raise SystemExit(f'{url}: {got} lines, {n} expected; the list changed or the download is broken')
@@ -139,14 +139,14 @@ def main(argv=None):
         print('Ground-truth export skipped with --drives: rerun without --drives (finished archives are skipped).')
     elif not args.no_gt:
         test = args.out / 'splits' / 'eigen' / 'test_files.txt'
-        K.export_gt_depths(root, test, args.out / 'splits' / 'eigen' / 'gt_depths.npz', verbose=True)
+        kitti.export_gt_depths(root, test, args.out / 'splits' / 'eigen' / 'gt_depths.npz', verbose=True)
     if args.annotated:
-        u = mirror(args, [K.KITTI_DEPTH_ANNOTATED[0]])[0]
+        u = mirror(args, [download.KITTI_DEPTH_ANNOTATED[0]])[0]
         ann = args.out / 'data_depth_annotated'
-        K.prepare_archive(u, arch, ann, keep_archive=args.keep_archives, progress=True)
+        download.prepare_archive(u, arch, ann, keep_archive=args.keep_archives, progress=True)
         bench = args.out / 'splits' / 'eigen_benchmark'
         if not args.no_gt and not args.drives:
-            K.export_gt_depths(root, bench / 'test_files.txt', bench / 'gt_depths.npz', annotated=True, annotated_root=ann)
+            kitti.export_gt_depths(root, bench / 'test_files.txt', bench / 'gt_depths.npz', annotated=True, annotated_root=ann)
     print(f'Done. KITTI raw root: {root}')
     return 0
 

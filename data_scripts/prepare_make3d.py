@@ -10,7 +10,7 @@ Extracted into --out; resumable (HTTP Range on a .part file), verified (size, ev
 import argparse, shutil, sys
 from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from depthpose_nb import kitti as K
+from depthpose_nb import download, make3d
 
 
 def main(argv=None):
@@ -22,15 +22,15 @@ def main(argv=None):
     arch = args.out / 'archives'
     if args.dry_run:
         print('Make3D preparation plan (dry run: nothing is downloaded or written)\n')
-        for url, size in K.MAKE3D_ARCHIVES:
-            print(f'  [{K.archive_state(arch / url.split("/")[-1], args.out)}] {url} (about {K.format_bytes(size)})')
+        for url, size in download.MAKE3D_ARCHIVES:
+            print(f'  [{download.archive_state(arch / url.split("/")[-1], args.out)}] {url} (about {download.format_bytes(size)})')
         free = shutil.disk_usage(next(q for q in [args.out.absolute(), *args.out.absolute().parents] if q.exists())).free
         print(f'\nExact sizes are read (HTTP HEAD) before each download. Disk needed: about 0.5 GB; '
-              f'free at {args.out}: {K.format_bytes(free)}.')
+              f'free at {args.out}: {download.format_bytes(free)}.')
         return 0
-    for url, _ in K.MAKE3D_ARCHIVES:
-        K.prepare_archive(url, arch, args.out, keep_archive=args.keep_archives, estimate_extracted=3 * 190e6, progress=True)
-    pairs = K.make3d_pairs(args.out)
+    for url, _ in download.MAKE3D_ARCHIVES:
+        download.prepare_archive(url, arch, args.out, keep_archive=args.keep_archives, estimate_extracted=3 * 190e6, progress=True)
+    pairs = make3d.make3d_pairs(args.out)
     print(f'{len(pairs)} image/depth pairs under {args.out}' + ('' if len(pairs) == 134 else ' (134 expected!)'))
     return 0
 

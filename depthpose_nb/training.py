@@ -99,7 +99,7 @@ def prepare_data(cfg: TrainConfig):
     """Helper: (train dataset, {test sequence: dataset}) for `cfg`. synthetic: renders the benchmark when missing;
     kitti: KITTI raw with the Eigen-Zhou split (no in-loop test set: evaluate with `depthpose-eval`);
     kitti_odom: sequences 00-08, tests 09/10 (pose); cityscapes: `leftImg8bit_sequence` train (no test set)."""
-    from depthpose_nb import synthetic, kitti
+    from depthpose_nb import synthetic, kitti, cityscapes
     root = Path(cfg.data_path)
     if cfg.dataset != 'synthetic' and not root.is_dir():
         script = dict(kitti='prepare_kitti_raw.py', kitti_odom='prepare_kitti_odometry.py', cityscapes='prepare_cityscapes.py')[cfg.dataset]
@@ -116,7 +116,7 @@ def prepare_data(cfg: TrainConfig):
                                        img_ext=cfg.img_ext, seed=cfg.seed)
         return train, {}
     if cfg.dataset == 'cityscapes':
-        return kitti.CityscapesSequences(root, 'train', cfg.height, cfg.width, frame_ids=cfg.frame_ids, augment=cfg.augment,
+        return cityscapes.CityscapesSequences(root, 'train', cfg.height, cfg.width, frame_ids=cfg.frame_ids, augment=cfg.augment,
                                          img_ext=cfg.img_ext, seed=cfg.seed), {}
     if cfg.dataset == 'kitti_odom':                       # data_path: prepare_kitti_odometry.py's --out, or its dataset/
         if (root / 'dataset' / 'sequences').is_dir(): root = root / 'dataset'

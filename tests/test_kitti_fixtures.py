@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import torch
 
-from depthpose_nb import kitti as K
+from depthpose_nb import cityscapes, download, fixtures, kitti, make3d
 
 ROOT = Path(__file__).resolve().parents[1]
 DATE, W0, H0 = '2011_09_26', 120, 36
@@ -23,18 +23,18 @@ DATE, W0, H0 = '2011_09_26', 120, 36
 def raw(tmp_path):
     "A KITTI raw root with one date and drive 0002: 4 frames, frame i sees a wall at x_velo = 8 + i m."
     root = tmp_path / 'kitti_raw'
-    cal = K.write_raw_calib(root / DATE, W0, H0)
+    cal = fixtures.write_raw_calib(root / DATE, W0, H0)
     uu, vv = np.meshgrid(np.arange(1, W0, 4.0), np.arange(1, H0, 4.0))
-    scans = [K.points_for_pixels(cal, uu, vv, velo_x=8.0 + i) for i in range(4)]
-    K.write_raw_drive(root, DATE, 2, n_frames=4, width=W0, height=H0, scans=scans, speeds=[4, 0.3, 5, 6])
+    scans = [fixtures.points_for_pixels(cal, uu, vv, velo_x=8.0 + i) for i in range(4)]
+    fixtures.write_raw_drive(root, DATE, 2, n_frames=4, width=W0, height=H0, scans=scans, speeds=[4, 0.3, 5, 6])
     return root, cal, uu, vv
 
 
 def test_gt_export_equals_known_wall(raw, tmp_path):
     root, cal, uu, vv = raw
     entries = [(f'{DATE}/{DATE}_drive_0002_sync', i, 'l') for i in (2, 0)]
-    out = K.export_gt_depths(root, entries, tmp_path / 'gt_depths.npz')
-    gts = K.load_gt_depths(out)
+    out = kitti.export_gt_depths(root, entries, tmp_path / 'gt_depths.npz')
+    gts = kitti.load_gt_depths(out)
     rows, cols = vv.astype(int).ravel() - 1, uu.astype(int).ravel() - 1      # standard export: round - 1
     for gt, wall in zip(gts, (10.0, 8.0)):
         assert gt.shape == (H0, W0) and gt.dtype == np.float32
@@ -45,9 +45,9 @@ def test_gt_export_equals_known_wall(raw, tmp_path):
 
 def test_camera_z_and_offset_zero():
     import tempfile
-    cal = K.write_raw_calib(Path(tempfile.mkdtemp()) / DATE, 96, 32)
+    cal = fixtures.write_raw_calib(Path(tempfile.mkdtemp()) / DATE, 96, 32)
     u, v, z = np.array([10., 50, 80]), np.array([5., 20, 30]), np.array([3., 17, 44])
-    d = K.velodyne_to_depth(K.points_for_pixels(cal, u, v, depth=z), cal, value='camera_z', pixel_offset=0)
+    d = kitti.velodyne_to_depth(fixtures.points_for_pixels(cal, u, v, depth=z), cal, value='camera_z', pixel_offset=0)
     np.testing.assert_allclose(d[v.astype(int), u.astype(int)], z, rtol=1e-5)
     assert (d > 0).sum() == 3
 
@@ -56,21 +56,21 @@ def test_bad_inputs_name_the_file(raw, tmp_path):
     root, *_ = raw
     scan = root / DATE / f'{DATE}_drive_0002_sync' / 'velodyne_points' / 'data' / '0000000001.bin'
     scan.write_bytes(scan.read_bytes()[:-3])
-    with pytest.raises(ValueError, match='0000000001.bin'): K.read_velodyne_bin(scan)
+    with pytest.raises(ValueError, match='0000000001.bin'): kitti.read_velodyne_bin(scan)
     (root / DATE / 'calib_velo_to_cam.txt').unlink()
-    with pytest.raises(FileNotFoundError, match='calib_velo_to_cam.txt'): K.read_raw_calib(root / DATE)
+    with pytest.raises(FileNotFoundError, match='calib_velo_to_cam.txt'): kitti.read_raw_calib(root / DATE)
     split = tmp_path / 'split.txt'
     split.write_text(f'{DATE}/{DATE}_drive_0002_sync 9 l\n')
-    with pytest.raises(FileNotFoundError, match='0000000009.png'): K.check_split(root, split)
-    with pytest.raises(FileNotFoundError, match='does not match this root'): K.check_split(tmp_path, split)
+    with pytest.raises(FileNotFoundError, match='0000000009.png'): kitti.check_split(root, split)
+    with pytest.raises(FileNotFoundError, match='does not match this root'): kitti.check_split(tmp_path, split)
     split.write_text('09 0 l\n')
-    with pytest.raises(ValueError, match='split.txt:1'): K.read_split(split)
+    with pytest.raises(ValueError, match='split.txt:1'): kitti.read_split(split)
 
 
 def test_raw_snippets_items_and_intrinsics(raw):
     root, cal, *_ = raw
     folder = f'{DATE}/{DATE}_drive_0002_sync'
-    ds = K.KittiRawSnippets(root, [(folder, 1, 'l'), (folder, 2, 'r')], height=16, width=48)
+    ds = kitti.KittiRawSnippets(root, [(folder, 1, 'l'), (folder, 2, 'r')], height=16, width=48)
     it = ds[1]
     assert it['images'].shape == (3, 3, 16, 48) and 'depth_gt' not in it
     torch.testing.assert_close(it['images'][:, 1].mean((1, 2)), torch.tensor([40., 20., 60.]) / 255)  # frames 2, 1, 3
@@ -83,14 +83,14 @@ def test_raw_snippets_items_and_intrinsics(raw):
 def test_static_frames(raw):
     root, *_ = raw
     folder = f'{DATE}/{DATE}_drive_0002_sync'
-    np.testing.assert_allclose(K.oxts_speeds(root / folder), [4, 0.3, 5, 6])
-    assert K.drive_entries(root, folder, min_speed=1.0) == [(folder, 2, 'l')]        # 1 is static, 0 / 3 lack neighbours
+    np.testing.assert_allclose(kitti.oxts_speeds(root / folder), [4, 0.3, 5, 6])
+    assert kitti.drive_entries(root, folder, min_speed=1.0) == [(folder, 2, 'l')]        # 1 is static, 0 / 3 lack neighbours
 
 
 def test_odometry_layout_via_OdometrySnippets(tmp_path):
     from depthpose_nb.data import OdometrySnippets
-    Tw = K.write_odometry_sequence(tmp_path / 'dataset', '10', n_frames=4, width=W0, height=H0)
-    assert K.check_odometry_root(tmp_path / 'dataset', ['10'], expect_published=False) == {'10': 4}
+    Tw = fixtures.write_odometry_sequence(tmp_path / 'dataset', '10', n_frames=4, width=W0, height=H0)
+    assert kitti.check_odometry_root(tmp_path / 'dataset', ['10'], expect_published=False) == {'10': 4}
     it = OdometrySnippets(tmp_path / 'dataset', ['10'], height=16, width=48)[0]
     T_c = np.eye(4); T_c[:3, 3] = (0.0622, 0.0003, 0.002746)
     np.testing.assert_allclose(it['poses_gt'][2].double().numpy(), T_c @ np.linalg.inv(Tw[2]) @ Tw[1] @ np.linalg.inv(T_c),
@@ -99,11 +99,11 @@ def test_odometry_layout_via_OdometrySnippets(tmp_path):
 
 def test_cityscapes(tmp_path):
     for fr in range(3):
-        img = K.default_fixture_image(fr, 0, 32, 64); img[24:] = (255, 0, 0)
-        K._write_img(tmp_path / 'leftImg8bit_sequence' / 'val' / 'bonn' / f'bonn_000042_{fr:06d}_leftImg8bit.png', img)
+        img = fixtures.default_fixture_image(fr, 0, 32, 64); img[24:] = (255, 0, 0)
+        fixtures.write_image(tmp_path / 'leftImg8bit_sequence' / 'val' / 'bonn' / f'bonn_000042_{fr:06d}_leftImg8bit.png', img)
     cam = tmp_path / 'camera' / 'val' / 'bonn' / 'bonn_000042_000019_camera.json'; cam.parent.mkdir(parents=True)
     cam.write_text(json.dumps({'intrinsic': {'fx': 60.0, 'fy': 61.0, 'u0': 31.5, 'v0': 15.5}}))
-    ds = K.CityscapesSequences(tmp_path, 'val', height=12, width=40, frame_gap=1)
+    ds = cityscapes.CityscapesSequences(tmp_path, 'val', height=12, width=40, frame_gap=1)
     assert len(ds) == 1
     it = ds[0]
     g = it['images'][:, 1]
@@ -117,11 +117,11 @@ def test_make3d(tmp_path):
     (tmp_path / 'Gridlaserdata').mkdir(); (tmp_path / 'Test134').mkdir()
     scipy_io.savemat(tmp_path / 'Gridlaserdata' / 'depth_sph_corr-x.mat', {'Position3DGrid': grid})
     cv2.imwrite(str(tmp_path / 'Test134' / 'img-x.jpg'), np.zeros((2272, 1704, 3), np.uint8))
-    (stem, img, mat), = K.make3d_pairs(tmp_path)
-    assert K.read_make3d_image(img).shape == (852, 1704, 3)
-    m = K.make3d_metrics(K.read_make3d_depth(mat), np.full((192, 640), 2.5))
+    (stem, img, mat), = make3d.make3d_pairs(tmp_path)
+    assert make3d.read_make3d_image(img).shape == (852, 1704, 3)
+    m = make3d.make3d_metrics(make3d.read_make3d_depth(mat), np.full((192, 640), 2.5))
     assert m['abs_rel'] == pytest.approx(0.0) and m['scale'] == pytest.approx(4.0)
-    h = K.make3d_metrics(np.array([[2., 4.], [10., 80.]]), np.array([[1., 4.], [20., 5.]]), crop=False)
+    h = make3d.make3d_metrics(np.array([[2., 4.], [10., 80.]]), np.array([[1., 4.], [20., 5.]]), crop=False)
     assert h['abs_rel'] == pytest.approx(0.5) and h['sq_rel'] == pytest.approx(3.5)
     assert h['rmse'] == pytest.approx(np.sqrt(101 / 3)) and h['log10'] == pytest.approx(2 * np.log10(2) / 3)
 
@@ -161,9 +161,9 @@ def test_download_resume_and_sha(server, tmp_path):
     srv, base = server
     srv.files['/f.bin'] = data = np.random.default_rng(1).bytes(50_000)
     part = tmp_path / 'f.bin.part'; part.write_bytes(data[:12_345])
-    K.download_file(base + '/f.bin', tmp_path / 'f.bin', sha256=hashlib.sha256(data).hexdigest())
+    download.download_file(base + '/f.bin', tmp_path / 'f.bin', sha256=hashlib.sha256(data).hexdigest())
     assert (tmp_path / 'f.bin').read_bytes() == data and not part.exists()
-    with pytest.raises(K.DownloadError, match='HTTP 404'): K.download_file(base + '/nope', tmp_path / 'n.bin')
+    with pytest.raises(download.DownloadError, match='HTTP 404'): download.download_file(base + '/nope', tmp_path / 'n.bin')
 
 
 def test_prepare_kitti_raw_end_to_end(server, raw, tmp_path):
@@ -183,9 +183,9 @@ def test_prepare_kitti_raw_end_to_end(server, raw, tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     drive = out / 'kitti_raw' / DATE / f'{DATE}_drive_0002_sync'
     assert len(list(drive.glob('image_02/data/*.jpg'))) == 4 and not list(drive.glob('image_0*/data/*.png'))
-    assert K.read_velodyne_bin(drive / 'velodyne_points' / 'data' / '0000000000.bin').shape[1] == 4
+    assert kitti.read_velodyne_bin(drive / 'velodyne_points' / 'data' / '0000000000.bin').shape[1] == 4
     assert not list((out / 'archives').glob('*.zip'))                                  # deleted after extraction
-    ds = K.KittiRawSnippets(out / 'kitti_raw', [(f'{DATE}/{DATE}_drive_0002_sync', 1, 'l')], 16, 48, img_ext='.jpg')
+    ds = kitti.KittiRawSnippets(out / 'kitti_raw', [(f'{DATE}/{DATE}_drive_0002_sync', 1, 'l')], 16, 48, img_ext='.jpg')
     assert ds[0]['images'].shape == (3, 3, 16, 48)
     r2 = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert r2.returncode == 0 and r2.stdout.count('already extracted') == 2, r2.stdout + r2.stderr
