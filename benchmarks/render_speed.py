@@ -12,18 +12,18 @@ import concurrent.futures as cf, multiprocessing as mp
 
 
 def _task(args):
-    from depthpose_nb import synthetic as syn
+    from depthpose_nb import data, synthetic as syn
     spec, cfg, H, W, frames, out = args
     scene = syn._SCENES.get('bench') or syn._SCENES.setdefault('bench', syn.build_sequence(cfg, spec))
     K = syn.kitti_K(H, W)
     for i in frames:
         rgb, depth, moving = syn.render_frame(scene, scene.traj.poses[i], K, H, W, t=i)
-        if out: syn.write_frame(out, i, rgb, depth, moving)
+        if out: data.write_frame(out, i, rgb, depth, moving)
     return len(frames)
 
 
 def _parallel(workers, spec, cfg, H, W, frames, out):
-    from depthpose_nb import synthetic as syn
+    from depthpose_nb import data, synthetic as syn
     chunks = [frames[i::workers] for i in range(workers)]
     with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context('fork'), initializer=syn._worker_init) as ex:
         list(ex.map(_task, [(spec, cfg, H, W, frames[:2], None)] * workers))       # warm-up: scene + atlas
@@ -40,7 +40,7 @@ def main(argv=None):
     p.add_argument('--workers', type=int, default=2, help='worker processes (one thread each)')
     p.add_argument('--seed', type=int, default=0)
     a = p.parse_args(argv)
-    from depthpose_nb import synthetic as syn
+    from depthpose_nb import data, synthetic as syn
     syn.fast_malloc()
     cfg = syn.SceneConfig()
     spec = dict(id='01', split='train', frames=a.frames, moving_cars=True, seed=[a.seed, 0, 1])

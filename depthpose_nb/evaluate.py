@@ -12,16 +12,16 @@ from torch.utils.data import DataLoader
 from tqdm.auto import tqdm
 
 from . import evaluation, geometry, kitti, make3d, networks, photometric
-from .config import TrainConfig, data_root, resolve_device
-from .checkpoint import architecture, build_networks, load_models, save_checkpoint
-from .data import MissingDataError, OdometrySnippets, read_depth_png, resize_image, write_toy_sequence
+from .config import data_root, resolve_device
+from .checkpoint import load_models
+from .data import MissingDataError, OdometrySnippets, read_depth_png, resize_image
 
 # %% auto #0
 __all__ = ['DATASETS', 'DEFAULT_CAPS', 'PREPARE_HINTS', 'POSE_KEYS', 'DEPTH_KEYS', 'PAPER_TABLES', 'TABLE_I_COLUMNS',
            'predict_depth_batch', 'resize_depth', 'resolve_eigen_files', 'eval_eigen', 'pose_metrics',
            'plot_trajectory', 'run_sequence', 'eval_odometry', 'evaluate_sequences', 'eval_synthetic', 'eval_make3d',
            'results_to_markdown', 'check_dataset', 'write_results', 'sample_inputs', 'prediction_figure',
-           'run_evaluation', 'build_parser', 'default_out_dir', 'main', 'write_fixture']
+           'run_evaluation', 'build_parser', 'default_out_dir', 'main']
 
 # %% ../nbs/19_evaluate.ipynb #6c33d7cf
 DATASETS = ('synthetic', 'kitti', 'kitti_odom', 'make3d')
@@ -735,19 +735,3 @@ def main(argv=None) -> int:
     print(results_to_markdown(res))
     print(f"\nwrote {out / 'results.json'} and {out / 'results.md'}")
     return 0
-
-# %% ../nbs/19_evaluate.ipynb #242cee0c
-def write_fixture(folder, sequences=('09', '10'), n_frames: int = 6, height: int = 64, width: int = 64, seed: int = 0) -> dict:
-    """Helper (tests, demo): under `folder`, `data/` = toy sequences in the benchmark layout (`data.write_toy_sequence`, GT
-    depth and poses, manifest.json) and `run/checkpoints/last.pt` = a 0-step checkpoint (height x width, seed `seed`).
-    Returns dict(checkpoint, data_path, run_dir)."""
-    folder = Path(folder); data = folder / 'data'
-    K = ((0.9 * width, 0., (width - 1) / 2), (0., 0.9 * width, (height - 1) / 2), (0., 0., 1.))
-    for s in sequences: write_toy_sequence(data, s, n_frames=n_frames, height=height, width=width, K=K)
-    (data / 'manifest.json').write_text(json.dumps(dict(test_sequences=list(sequences), train_sequences=[],
-                                                        note='depthpose_nb.evaluate.write_fixture (toy sequences)')))
-    cfg = TrainConfig(height=height, width=width, data_path=str(data), out_dir=str(folder / 'run'), seed=seed)
-    torch.manual_seed(seed); dn, pn = build_networks(architecture(cfg))
-    ckpt = folder / 'run' / 'checkpoints' / 'last.pt'
-    save_checkpoint(ckpt, cfg, dn, pn, {}, {}, 0, 0, 0, [])
-    return dict(checkpoint=str(ckpt), data_path=str(data), run_dir=str(folder / 'run'))

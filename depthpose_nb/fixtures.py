@@ -4,15 +4,21 @@
 
 # %% ../nbs/18_fixtures.ipynb #6d53ae86
 from __future__ import annotations
+import math
 from pathlib import Path
 import numpy as np
 import cv2
 from .kitti import read_raw_calib, OXTS_FIELDS
+import json
+import torch
+from .data import write_calib, write_times, write_frame, write_kitti_poses
+from .config import TrainConfig
+from .checkpoint import architecture, build_networks, save_checkpoint
 
 # %% auto #0
-__all__ = ['FIXTURE_R_VELO_TO_CAM', 'FIXTURE_T_VELO_TO_CAM', 'FIXTURE_R_RECT', 'FIXTURE_T_CAM', 'write_raw_calib',
-           'points_for_pixels', 'write_image', 'cityscapes_fixture_image', 'default_fixture_image', 'write_raw_drive',
-           'write_odometry_sequence']
+__all__ = ['FIXTURE_R_VELO_TO_CAM', 'FIXTURE_T_VELO_TO_CAM', 'FIXTURE_R_RECT', 'FIXTURE_T_CAM', 'STREET_PLANES', 'STREET_BOXES',
+           'write_raw_calib', 'points_for_pixels', 'write_image', 'cityscapes_fixture_image', 'default_fixture_image',
+           'write_raw_drive', 'write_odometry_sequence', 'write_toy_sequence', 'write_fixture', 'render_scene_depth']
 
 # %% ../nbs/18_fixtures.ipynb #f58c005e
 FIXTURE_R_VELO_TO_CAM = np.array([7.533745e-03, -9.999714e-01, -6.166020e-04, 1.480249e-02, 7.280733e-04, -9.998902e-01,
@@ -123,18 +129,89 @@ def write_odometry_sequence(root, seq='09', n_frames=5, width=96, height=32) -> 
     times.txt, image_2 and image_3 PNGs, poses/NN.txt of camera 0). Returns the (N,4,4) camera-0 poses T_w_cam0."""
     root = Path(root); sd_ = root / 'sequences' / seq
     f = 0.58 * width; K = np.array([[f, 0, 0.4912 * width - 0.5], [0, f, 0.4610 * height - 0.5], [0, 0, 1]])
-    lines = [f'P{c}: ' + ' '.join(f'{v:.12e}' for v in (K @ np.hstack([np.eye(3), np.array(FIXTURE_T_CAM[c])[:, None]])).ravel())
-             for c in range(4)]
-    Tr = np.hstack([FIXTURE_R_VELO_TO_CAM, FIXTURE_T_VELO_TO_CAM[:, None]])
-    (sd_).mkdir(parents=True, exist_ok=True)
-    (sd_ / 'calib.txt').write_text('\n'.join(lines + ['Tr: ' + ' '.join(f'{v:.12e}' for v in Tr.ravel())]) + '\n')
-    (sd_ / 'times.txt').write_text(''.join(f'{0.103 * i:.6e}\n' for i in range(n_frames)))
+    write_calib(sd_ / 'calib.txt', K, offsets=[FIXTURE_T_CAM[c] for c in range(4)],
+                Tr=np.hstack([FIXTURE_R_VELO_TO_CAM, FIXTURE_T_VELO_TO_CAM[:, None]]))
+    write_times(sd_ / 'times.txt', [0.103 * i for i in range(n_frames)])
     Ts = []
     for i in range(n_frames):
-        for c in (2, 3): write_image(sd_ / f'image_{c}' / f'{i:06d}.png', default_fixture_image(i, c, height, width))
+        for c in (2, 3): write_frame(sd_, i, default_fixture_image(i, c, height, width), camera=c)
         a = 0.01 * i; T = np.eye(4)
         T[:3, :3] = [[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]; T[:3, 3] = [0.05 * i, 0, 0.8 * i]
         Ts.append(T)
-    (root / 'poses').mkdir(parents=True, exist_ok=True)
-    (root / 'poses' / f'{seq}.txt').write_text(''.join(' '.join(f'{v:.12e}' for v in T[:3].ravel()) + '\n' for T in Ts))
+    write_kitti_poses(root / 'poses' / f'{seq}.txt', np.stack(Ts))
     return np.stack(Ts)
+
+# %% ../nbs/18_fixtures.ipynb #e9b5d4d2
+def write_toy_sequence(root, seq: str = '00', n_frames: int = 6, height: int = 12, width: int = 32,
+                       K=((30., 0., 15.5), (0., 30., 5.5), (0., 0., 1.)), with_gt: bool = True) -> np.ndarray:
+    "Helper (tests): write a tiny known sequence under `root` (KITTI layout, `data.write_frame` ...); returns its `(N,4,4)` T_w_cam."
+    root = Path(root); sdir = root / 'sequences' / seq
+    write_calib(sdir / 'calib.txt', K)
+    write_times(sdir / 'times.txt', [0.1 * i for i in range(n_frames)])
+    v, u = np.mgrid[:height, :width]
+    Ts = []
+    for i in range(n_frames):
+        img = np.stack([np.full_like(u, 20 * i), 4 * u, 16 * v], -1).clip(0, 255).astype(np.uint8)
+        dep = 2. + i + u / 10.; dep[0] = 0
+        write_frame(sdir, i, img, dep if with_gt else None, (u < 3) if with_gt else None)
+        a = 0.02 * i; T = np.eye(4)
+        T[:3, :3] = [[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]; T[:3, 3] = [0.1 * i, 0., 0.5 * i]
+        Ts.append(T)
+    write_kitti_poses(root / 'poses' / f'{seq}.txt', np.stack(Ts))
+    return np.stack(Ts)
+
+# %% ../nbs/18_fixtures.ipynb #82cfea74
+def write_fixture(folder, sequences=('09', '10'), n_frames: int = 6, height: int = 64, width: int = 64, seed: int = 0) -> dict:
+    """Helper (tests, demo): under `folder`, `data/` = toy sequences in the benchmark layout (`data.write_toy_sequence`, GT
+    depth and poses, manifest.json) and `run/checkpoints/last.pt` = a 0-step checkpoint (height x width, seed `seed`).
+    Returns dict(checkpoint, data_path, run_dir)."""
+    folder = Path(folder); data = folder / 'data'
+    K = ((0.9 * width, 0., (width - 1) / 2), (0., 0.9 * width, (height - 1) / 2), (0., 0., 1.))
+    for s in sequences: write_toy_sequence(data, s, n_frames=n_frames, height=height, width=width, K=K)
+    (data / 'manifest.json').write_text(json.dumps(dict(test_sequences=list(sequences), train_sequences=[],
+                                                        note='depthpose_nb.fixtures.write_fixture (toy sequences)')))
+    cfg = TrainConfig(height=height, width=width, data_path=str(data), out_dir=str(folder / 'run'), seed=seed)
+    torch.manual_seed(seed); dn, pn = build_networks(architecture(cfg))
+    ckpt = folder / 'run' / 'checkpoints' / 'last.pt'
+    save_checkpoint(ckpt, cfg, dn, pn, {}, {}, 0, 0, 0, [])
+    return dict(checkpoint=str(ckpt), data_path=str(data), run_dir=str(folder / 'run'))
+
+# %% ../nbs/18_fixtures.ipynb #24630d1b
+STREET_PLANES = torch.tensor([[0., 1., 0., 1.65],   # road, y = 1.65 (y down)
+                              [1., 0., 0., -7.0],   # left facade, x = -7
+                              [1., 0., 0., 7.0],    # right facade, x = 7
+                              [0., 0., 1., 80.0]])  # end wall, z = 80
+STREET_BOXES = torch.tensor([[1.5, 0.15, 9.0, 3.3, 1.65, 13.5],     # car, right
+                             [-4.5, 0.2, 16.0, -2.7, 1.65, 20.5],   # car, left
+                             [-1.3, -3.0, 25.0, -1.0, 1.65, 25.3],  # pole
+                             [4.5, -6.0, 28.0, 7.0, 1.65, 40.0]])   # building block sticking out
+
+def render_scene_depth(T_cam, K, H, W, planes=None, boxes=None):
+    "Helper (tests): ray-cast depth (m) of a scene of planes `(P,4)` rows `n, c` (n.X = c) and boxes `(Q,6)` rows `min xyz, max xyz`, given in the world = target camera frame. `T_cam (B,4,4)` maps world points into the camera (identity: target view, `T`: source view), `K (B,3,3)` in pixels. Returns `(B,1,H,W)` depth, 0 where no surface is hit. Computed in float64, returned in K's dtype."
+    planes = STREET_PLANES if planes is None else planes
+    boxes = STREET_BOXES if boxes is None else boxes
+    if T_cam.dim() != 3 or T_cam.shape[-2:] != (4, 4): raise ValueError(f'T_cam must be (B,4,4), got {tuple(T_cam.shape)}')
+    if K.dim() != 3 or K.shape[-2:] != (3, 3): raise ValueError(f'K must be (B,3,3), got {tuple(K.shape)}')
+    dt, dev = K.dtype, K.device
+    T, Kd = T_cam.to(dev, torch.float64), K.to(torch.float64)
+    planes, boxes = planes.to(dev, torch.float64).reshape(-1, 4), boxes.to(dev, torch.float64).reshape(-1, 6)
+    B = T.shape[0]
+    v, u = torch.meshgrid(torch.arange(H, device=dev, dtype=torch.float64),
+                          torch.arange(W, device=dev, dtype=torch.float64), indexing='ij')
+    pix = torch.stack([u.flatten(), v.flatten(), torch.ones_like(u.flatten())])           # (3, N)
+    Rt = T[:, :3, :3].transpose(1, 2)
+    d = Rt @ (torch.linalg.inv(Kd) @ pix)                                                   # (B, 3, N) world ray dirs, z_cam = 1
+    o = -(Rt @ T[:, :3, 3:])                                                                # (B, 3, 1) camera centre
+    best = torch.full((B, d.shape[-1]), math.inf, dtype=torch.float64, device=dev)
+    for n0, n1, n2, c in planes.tolist():
+        n = torch.tensor([n0, n1, n2], dtype=torch.float64, device=dev)
+        den = torch.einsum('k,bkn->bn', n, d)
+        lam = (c - torch.einsum('k,bkn->bn', n, o)) / torch.where(den.abs() > 1e-12, den, torch.full_like(den, 1e-12))
+        best = torch.where((lam > 1e-9) & (lam < best), lam, best)
+    dsafe = torch.where(d.abs() > 1e-12, d, torch.full_like(d, 1e-12))
+    for b in boxes:
+        l1, l2 = (b[:3, None] - o) / dsafe, (b[3:, None] - o) / dsafe                       # (B, 3, N)
+        near, far = torch.minimum(l1, l2).amax(1), torch.maximum(l1, l2).amin(1)
+        best = torch.where((near > 1e-9) & (near <= far) & (near < best), near, best)
+    best = torch.where(torch.isfinite(best), best, torch.zeros_like(best))
+    return best.reshape(B, 1, H, W).to(dt)
