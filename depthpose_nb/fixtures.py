@@ -18,7 +18,8 @@ from .checkpoint import architecture, build_networks, save_checkpoint
 # %% auto #0
 __all__ = ['FIXTURE_R_VELO_TO_CAM', 'FIXTURE_T_VELO_TO_CAM', 'FIXTURE_R_RECT', 'FIXTURE_T_CAM', 'STREET_PLANES', 'STREET_BOXES',
            'write_raw_calib', 'points_for_pixels', 'write_image', 'cityscapes_fixture_image', 'default_fixture_image',
-           'write_raw_drive', 'write_odometry_sequence', 'write_toy_sequence', 'write_fixture', 'render_scene_depth']
+           'write_raw_drive', 'write_odometry_sequence', 'write_toy_sequence', 'write_fixture', 'render_scene_depth',
+           'write_report_fixture']
 
 # %% ../nbs/18_fixtures.ipynb #f58c005e
 FIXTURE_R_VELO_TO_CAM = np.array([7.533745e-03, -9.999714e-01, -6.166020e-04, 1.480249e-02, 7.280733e-04, -9.998902e-01,
@@ -215,3 +216,28 @@ def render_scene_depth(T_cam, K, H, W, planes=None, boxes=None):
         best = torch.where((near > 1e-9) & (near <= far) & (near < best), near, best)
     best = torch.where(torch.isfinite(best), best, torch.zeros_like(best))
     return best.reshape(B, 1, H, W).to(dt)
+
+# %% ../nbs/18_fixtures.ipynb #72d1d0ad
+def write_report_fixture(folder, data_path) -> dict:
+    """Helper (tests): under `folder`, `runs/baseline` and `runs/full` = real smoke training runs (train.ipynb's smoke, CPU),
+    `eval_full/` = `evaluate.run_evaluation` of the full run's checkpoint, `bench/step_time.json` = a hand-written file in the
+    layout of benchmarks/step_time.py. `data_path`: synthetic root (the smoke benchmark is rendered at `data_path`_smoke).
+    Returns dict(runs_dir, eval_dir, bench_json, data_path)."""
+    from depthpose_nb import training, evaluate                   # the trainer, only when this fixture is written
+    folder = Path(folder); runs = folder / 'runs'
+    for name in ('baseline', 'full'):
+        cfg = training.smoke_config(training.validate(dict(ablation=name, smoke=True, data_path=str(data_path),
+                                                           out_dir=str(runs / name), device='cpu', progress=False)))
+        training.train(cfg)
+    smoke_root = Path(data_path).parent / (Path(data_path).name + '_smoke')
+    evaluate.run_evaluation(runs / 'full' / 'checkpoints' / 'last.pt', 'synthetic', smoke_root, out_dir=folder / 'eval_full',
+                            device='cpu', figures=False)
+    bench = dict(machine=dict(platform='fixture (hand-written)', processor='', torch=torch.__version__, threads=2, device='cpu'),
+                 settings=dict(height=64, width=192, batch_size=2, steps=3, warmup=1),
+                 presets=dict(baseline=dict(median_s=0.5, relative_to_baseline=1.0), ep=dict(median_s=1.0, relative_to_baseline=2.0),
+                              full=dict(median_s=1.75, relative_to_baseline=3.5)),
+                 icp_per_step_s=0.25, eq13_per_step_s=0.02, eq13_direct_NxN_one_pair_s=0.4, eq13_9x9_one_pair_s=0.001)
+    (folder / 'bench').mkdir(parents=True, exist_ok=True)
+    (folder / 'bench' / 'step_time.json').write_text(json.dumps(bench, indent=1))
+    return dict(runs_dir=str(runs), eval_dir=str(folder / 'eval_full'), bench_json=str(folder / 'bench' / 'step_time.json'),
+                data_path=str(data_path))
