@@ -4,7 +4,7 @@
 
 # %% ../nbs/11_checkpoint.ipynb #68f61507
 from __future__ import annotations
-import json, os, random
+import json, os, pickle, random, re, zipfile
 from dataclasses import asdict
 from pathlib import Path
 import numpy as np
@@ -14,12 +14,15 @@ from . import networks
 from .config import TrainConfig, resolve_device
 
 # %% auto #0
-__all__ = ['CKPT_FORMAT', 'OLD_CKPT_FORMATS', 'ARCHITECTURE_KEYS', 'check_checkpoint_format', 'architecture',
-           'check_architecture', 'build_networks', 'rng_state', 'set_rng_state', 'save_checkpoint', 'read_checkpoint',
-           'load_checkpoint', 'load_models']
+__all__ = ['CKPT_FORMAT', 'READABLE_FORMATS', 'OLD_CKPT_FORMATS', 'ARCHITECTURE_KEYS', 'NUMPY_ARRAY_GLOBALS',
+           'check_checkpoint_format', 'architecture', 'check_architecture', 'build_networks', 'rng_state',
+           'set_rng_state', 'save_checkpoint', 'needs_pickle_message', 'read_checkpoint', 'load_checkpoint',
+           'convert_checkpoint', 'load_models']
 
 # %% ../nbs/11_checkpoint.ipynb #d3bc5d0c
-CKPT_FORMAT = 'depthpose_nb/2'   # 2: the pose net is given temporally ordered pairs ("Which pair the pose network sees", 13_training)
+CKPT_FORMAT = 'depthpose_nb/3'   # 3: only tensors and plain values (loads with weights_only=True); 2: the pose net is given
+                                 # temporally ordered pairs ("Which pair the pose network sees", 12_losses)
+READABLE_FORMATS = ('depthpose_nb/2', 'depthpose_nb/3')   # a /2 epoch file holds only tensors and plain values too
 OLD_CKPT_FORMATS = {'depthpose_nb/1': "its pose network was trained on (target, source) pairs, before the switch to temporally "
                     "ordered pairs, so its poses would be misread (its depth network alone is still usable by loading "
                     "state['depth_net'] by hand)"}
@@ -31,7 +34,7 @@ def check_checkpoint_format(state, path):
     if fmt in OLD_CKPT_FORMATS:
         raise ValueError(f"checkpoint {path} has the older format {fmt!r}: {OLD_CKPT_FORMATS[fmt]}. Retrain it with this "
                          "version (another out_dir, or resume=False)")
-    if fmt != CKPT_FORMAT:
+    if fmt not in READABLE_FORMATS:
         got = f"format {fmt!r}" if isinstance(state, dict) else f"a {type(state).__name__}"
         raise ValueError(f"{path} is not a depthpose_nb checkpoint (expected a dict with format {CKPT_FORMAT!r}, got {got}); "
                          "pass RUN/checkpoints/last.pt or epoch_NN.pt written by depthpose_nb training, or another out_dir")
@@ -57,15 +60,25 @@ def build_networks(arch: dict, weights: str | None = None) -> tuple:
 
 # %% ../nbs/11_checkpoint.ipynb #1a7ed887
 def rng_state(generator=None) -> dict:
-    "Helper: the state of every RNG a run uses (and of `generator`, the run's sampling generator)."
-    s = dict(python=random.getstate(), numpy=np.random.get_state(), torch=torch.get_rng_state())
+    """Helper: the state of every RNG a run uses (and of `generator`, the run's sampling generator), as tensors and plain
+    Python values only, so that a checkpoint holding it loads with `torch.load(weights_only=True)`: numpy's MT19937 key
+    becomes an int64 tensor."""
+    kind, keys, pos, has_gauss, cached = np.random.get_state()
+    s = dict(python=random.getstate(), torch=torch.get_rng_state(),
+             numpy=dict(kind=str(kind), keys=torch.from_numpy(keys.astype(np.int64)), pos=int(pos), has_gauss=int(has_gauss),
+                        cached_gaussian=float(cached)))
     if generator is not None: s['generator'] = generator.get_state()
     if torch.cuda.is_available(): s['cuda'] = torch.cuda.get_rng_state_all()
     return s
 
+def _numpy_state(n):
+    "Helper: numpy's `get_state()` tuple from `rng_state()['numpy']` (or the tuple itself, as format /2 stored it)."
+    if isinstance(n, dict): return (n['kind'], n['keys'].numpy().astype(np.uint32), n['pos'], n['has_gauss'], n['cached_gaussian'])
+    return n
+
 def set_rng_state(s: dict, generator=None):
     "Helper: restore `rng_state()`."
-    random.setstate(s['python']); np.random.set_state(s['numpy']); torch.set_rng_state(s['torch'])
+    random.setstate(s['python']); np.random.set_state(_numpy_state(s['numpy'])); torch.set_rng_state(s['torch'])
     if generator is not None and 'generator' in s: generator.set_state(s['generator'])
     if 'cuda' in s and torch.cuda.is_available(): torch.cuda.set_rng_state_all(s['cuda'])
 
@@ -87,8 +100,31 @@ def save_checkpoint(path, cfg: TrainConfig, depth_net, pose_net, optimizers: dic
     return path
 
 # %% ../nbs/11_checkpoint.ipynb #684cf928
+def _pickled_format(path):
+    "Helper: the depthpose_nb format string in the pickle of a torch zip file, found as bytes (nothing is unpickled), else None."
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = next((z.read(n) for n in z.namelist() if n.endswith('data.pkl')), b'')
+    except (zipfile.BadZipFile, OSError): return None
+    m = re.search(rb'depthpose_nb/\d+', data)
+    return m.group(0).decode() if m else None
+
+def needs_pickle_message(path, err) -> str:
+    "Helper: why a checkpoint that `torch.load(weights_only=True)` refuses is not loaded, and what to do."
+    fmt = _pickled_format(path)
+    g = re.search(r'GLOBAL (\S+)', str(err))
+    msg = (f"checkpoint {path} holds Python objects other than tensors and plain values"
+           + (f" (it needs the Python global {g.group(1)})" if g else '') +
+           "; unpickling them could run code from the file, so depthpose_nb does not load it")
+    if fmt == 'depthpose_nb/2':
+        return (msg + ". It looks like a depthpose_nb checkpoint of format 'depthpose_nb/2' (numpy's RNG state as an array); "
+                "convert it once (this allows numpy arrays and nothing else): python -c \"from depthpose_nb.checkpoint import convert_checkpoint; "
+                f"convert_checkpoint('{path}')\"")
+    return msg + ": pass RUN/checkpoints/last.pt or epoch_NN.pt written by depthpose_nb training"
+
 def read_checkpoint(path) -> dict:
-    "The one reader: the dict stored in a depthpose_nb checkpoint file, after every check; a clear error for anything else."
+    """The one reader: the dict stored in a depthpose_nb checkpoint file, after every check; a clear error for anything
+    else. It loads with `torch.load(weights_only=True)`: tensors and plain Python values only, never code from the file."""
     path = Path(path)
     if path.is_dir():
         found = sorted(str(p) for p in list(path.glob('*.pt')) + list(path.glob('checkpoints/*.pt')))
@@ -97,8 +133,10 @@ def read_checkpoint(path) -> dict:
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint not found: '{path}'. Pass a file written by depthpose_nb training: "
                                 "RUN/checkpoints/last.pt (resumable state) or RUN/checkpoints/epoch_NN.pt (weights)")
-    try: state = torch.load(path, map_location='cpu', weights_only=False)
+    try: state = torch.load(path, map_location='cpu', weights_only=True)
     except Exception as e:
+        if isinstance(e, pickle.UnpicklingError) and zipfile.is_zipfile(path):   # objects whose unpickling can run code
+            raise ValueError(needs_pickle_message(path, e)) from None
         raise ValueError(f"cannot read checkpoint {path}: torch.load failed ({type(e).__name__}: {str(e)[:160]}). It is corrupt "
                          "or not a depthpose_nb checkpoint: pass RUN/checkpoints/last.pt or epoch_NN.pt written by "
                          "depthpose_nb training; to start a run afresh, delete it or use another out_dir") from None
@@ -129,6 +167,28 @@ def load_checkpoint(path, cfg: TrainConfig, depth_net, pose_net, optimizers: dic
     for k, o in (optimizers or {}).items(): o.load_state_dict(state['optimizers'][k])
     for k, s in (schedulers or {}).items(): s.load_state_dict(state['schedulers'][k])
     return state
+
+NUMPY_ARRAY_GLOBALS = [np._core.multiarray._reconstruct, np.ndarray, np.dtype, type(np.dtype(np.uint32))]
+
+def convert_checkpoint(src, dst=None) -> Path:
+    """Rewrite a checkpoint of format 'depthpose_nb/2' as this version's `CKPT_FORMAT` (numpy's RNG state as a tensor), at
+    `dst` (default: in place). It loads `src` with torch's safe loader, allowing only what numpy needs to rebuild an array
+    (`NUMPY_ARRAY_GLOBALS`) besides tensors and plain values: a file that needs anything else is still refused."""
+    src = Path(src); dst = Path(dst) if dst else src
+    try:
+        with torch.serialization.safe_globals(NUMPY_ARRAY_GLOBALS): state = torch.load(src, map_location='cpu', weights_only=True)
+    except pickle.UnpicklingError as e: raise ValueError(needs_pickle_message(src, e).split('. It looks like')[0]) from None
+    fmt = state.get('format') if isinstance(state, dict) else None
+    if fmt not in READABLE_FORMATS: check_checkpoint_format(state, src)
+    if isinstance(state.get('rng', {}).get('numpy'), tuple):
+        kind, keys, pos, has_gauss, cached = state['rng']['numpy']
+        state['rng']['numpy'] = dict(kind=str(kind), keys=torch.from_numpy(np.asarray(keys).astype(np.int64)), pos=int(pos),
+                                     has_gauss=int(has_gauss), cached_gaussian=float(cached))
+    state['format'] = CKPT_FORMAT
+    tmp = dst.with_name(f'{dst.name}.tmp{os.getpid()}')
+    torch.save(state, tmp); os.replace(tmp, dst)
+    read_checkpoint(dst)
+    return dst
 
 # %% ../nbs/11_checkpoint.ipynb #99a2f1fe
 def _run_config(path, state):

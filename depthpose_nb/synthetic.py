@@ -9,7 +9,7 @@ __all__ = ['GENERATOR_VERSION', 'TEXTURE_NAMES', 'POSTERS', 'KIND_BUILDING', 'KI
            'make_scene', 'movers_at', 'scene_boxes_at', 'check_intrinsics', 'kitti_K', 'ray_directions',
            'box_screen_rects', 'cast_rays', 'band_coverage', 'pulse_coverage', 'surface_footprint', 'contact_shadow',
            'render_frame', 'sequence_specs', 'build_sequence', 'relative_to_first', 'prepare_sequence', 'render_frames',
-           'sequence_complete', 'benchmark_params', 'check_manifest', 'render_benchmark']
+           'sequence_complete', 'benchmark_params', 'check_manifest', 'foreign_folder_message', 'render_benchmark']
 
 # %% ../nbs/05_synthetic.ipynb #0516f673
 import json, os, math, shutil, time
@@ -1061,13 +1061,30 @@ def check_manifest(root, params):
     return _params_diff(dict(generator=old.get('generator'), **old.get('params', {})), dict(generator=GENERATOR_VERSION, **params))
 
 # %% ../nbs/05_synthetic.ipynb #e184d43c
+def foreign_folder_message(root) -> str:
+    """Helper: why the renderer refuses `root`, a non-empty folder without the benchmark's manifest.json, and what the folder
+    looks like (KITTI odometry / KITTI raw / Cityscapes), so that a wrong `dataset` is named."""
+    root = Path(root)
+    names = sorted(p.name for p in root.iterdir())
+    hint = ''
+    if any((root / 'sequences').glob('*/image_2')):
+        hint = " It looks like a KITTI odometry dataset: did you mean dataset='kitti_odom' (-p dataset kitti_odom)?"
+    elif any(root.glob('20??_??_??/20??_??_??_drive_*_sync')) or (root / 'kitti_raw').is_dir():
+        hint = " It looks like KITTI raw: did you mean dataset='kitti' (-p dataset kitti)?"
+    elif (root / 'leftImg8bit_sequence').is_dir():
+        hint = " It looks like Cityscapes: did you mean dataset='cityscapes' (-p dataset cityscapes)?"
+    return (f"{root} is not empty ({', '.join(names[:6])}{', ...' if len(names) > 6 else ''}) and holds no manifest.json of "
+            "the synthetic benchmark; the renderer writes only into a folder it created, so nothing was touched." + hint +
+            " For the synthetic benchmark give a new or empty folder as data_path.")
+
 def render_benchmark(root, height=192, width=640, n_train=8, frames=150, test_frames=None, seed=0,
                      moving_train='alternate', cfg=None, overwrite=False, progress=True, workers=1, train_frames=None):
     """Render (or complete) the synthetic driving benchmark (helper) under `root` in the KITTI odometry layout (CONTRIBUTING.md)
     plus `manifest.json`. Training sequences "00".."0{n_train-1}" with `frames` frames (`train_frames` is a synonym),
     test sequences "09" (static) and "10" (moving cars) with `test_frames` (default: `frames`). Only missing frames are
     rendered; if `root` holds a benchmark made with other parameters (or another generator version) a ValueError says
-    what differs, unless `overwrite=True`, which deletes those sequences and renders anew. `workers` > 1 renders in
+    what differs, unless `overwrite=True`, which deletes those sequences and renders anew. A non-empty `root` without
+    the manifest is refused whatever `overwrite` says (`foreign_folder_message`): nothing in it is touched. `workers` > 1 renders in
     that many processes. Returns the manifest dict (also has `train_sequences`, `test_sequences`: lists of ids)."""
     if train_frames is not None:
         if frames not in (150, train_frames): raise ValueError(f'give frames or train_frames, not both ({frames} != {train_frames})')
@@ -1076,6 +1093,7 @@ def render_benchmark(root, height=192, width=640, n_train=8, frames=150, test_fr
     specs, params = benchmark_params(height, width, n_train, frames, test_frames, seed, moving_train, cfg)
     root = Path(root); mpath = root / 'manifest.json'
     diff = check_manifest(root, params)
+    if diff is None and root.is_dir() and any(root.iterdir()): raise ValueError(foreign_folder_message(root))
     if diff is not None:
         old = json.loads(mpath.read_text())
         if diff and not overwrite:

@@ -1,0 +1,62 @@
+"""Safe runs: no code is run from a checkpoint file on any path that reads one (resume, init_from, depthpose-eval)."""
+import builtins, subprocess, sys
+from pathlib import Path
+import pytest, torch
+from depthpose_nb import checkpoint, training
+
+
+class Payload:
+    "Unpickling this creates a file: it stands for any code a hostile checkpoint could run."
+    def __init__(self, marker): self.marker = str(marker)
+    def __reduce__(self): return (builtins.open, (self.marker, 'w'))
+
+
+def crafted(path, marker):
+    cfg = training.TrainConfig()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(dict(format=checkpoint.CKPT_FORMAT, architecture=checkpoint.architecture(cfg), config={}, epoch=0, step=0,
+                    depth_net=Payload(marker), pose_net={}), path)
+    return path
+
+
+def smoke(tmp_path_factory, out, **kw):
+    data = tmp_path_factory.getbasetemp() / 'data' / 'synthetic'          # the tiny benchmark the other tests share
+    return training.smoke_config(training.validate(dict(ablation='baseline', smoke=True, out_dir=str(out), data_path=str(data),
+                                                        progress=False, **kw)))
+
+
+def test_resume_refuses_a_pickle(tmp_path, tmp_path_factory):
+    marker = tmp_path / 'code_ran'
+    crafted(tmp_path / 'run' / 'checkpoints' / 'last.pt', marker)
+    with pytest.raises(ValueError, match='could run code from the file'): training.train(smoke(tmp_path_factory, tmp_path / 'run'))
+    assert not marker.exists()
+
+
+def test_init_from_refuses_a_pickle(tmp_path, tmp_path_factory):
+    marker = tmp_path / 'code_ran'
+    evil = crafted(tmp_path / 'evil.pt', marker)
+    with pytest.raises(ValueError, match='could run code from the file'):
+        training.train(smoke(tmp_path_factory, tmp_path / 'run', init_from=str(evil)))
+    assert not marker.exists()
+
+
+def test_depthpose_eval_refuses_a_pickle(tmp_path):
+    marker = tmp_path / 'code_ran'
+    evil = crafted(tmp_path / 'evil.pt', marker)
+    cli = Path(sys.executable).parent / 'depthpose-eval'
+    r = subprocess.run([str(cli), '--checkpoint', str(evil), '--dataset', 'synthetic', '--data-path', str(tmp_path)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and 'could run code from the file' in r.stderr, r.stderr[-2000:]
+    assert not marker.exists()
+
+
+def test_synthetic_run_never_writes_into_a_kitti_folder(tmp_path, tmp_path_factory):
+    from depthpose_nb import fixtures
+    import hashlib
+    root = tmp_path / 'kitti_odometry'
+    fixtures.write_odometry_sequence(root, '09', n_frames=3)
+    digest = lambda: {p: hashlib.sha1(p.read_bytes()).hexdigest() for p in sorted(root.rglob('*')) if p.is_file()}
+    before = digest()
+    cfg = training.validate(dict(ablation='baseline', out_dir=str(tmp_path / 'run'), data_path=str(root), progress=False))
+    with pytest.raises(ValueError, match="did you mean dataset='kitti_odom'"): training.train(cfg)
+    assert digest() == before
