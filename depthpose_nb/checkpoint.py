@@ -95,7 +95,7 @@ def save_checkpoint(path, cfg: TrainConfig, depth_net, pose_net, optimizers: dic
         state.update(optimizers={k: o.state_dict() for k, o in optimizers.items()},
                      schedulers={k: s.state_dict() for k, s in (schedulers or {}).items()},
                      batch_in_epoch=batch_in_epoch, history=list(history), rng=rng_state(generator))
-    tmp = path.with_suffix('.tmp')
+    tmp = path.with_name(f'{path.name}.tmp{os.getpid()}')       # per process: two writers never share one
     torch.save(state, tmp); os.replace(tmp, path)
     return path
 

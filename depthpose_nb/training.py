@@ -13,18 +13,19 @@ import torch.nn.functional as F
 from tqdm.auto import tqdm
 
 from . import geometry, photometric, networks, evaluation
-from .data import OdometrySnippets
+from .data import OdometrySnippets, atomic_write
 from .evaluate import evaluate_sequences
 from .losses import loss_spec, compute_terms, combine
 from .config import (LossWeights, Ablation, ABLATIONS, get_ablation, DATASETS, POLICIES, SCHEDULES, PRECISIONS,
                                  TrainConfig, validate, SMOKE, smoke_config, policy_of, resolve_device, data_root)
 from .checkpoint import (CKPT_FORMAT, architecture, build_networks, rng_state, set_rng_state, save_checkpoint,
-                                     load_checkpoint)
+                                     load_checkpoint, read_checkpoint)
 
 # %% auto #0
-__all__ = ['ODOM_TRAIN', 'networks_to_train', 'step_plan', 'train_step', 'benchmark_settings', 'prepare_data', 'predict_depth',
-           'evaluate', 'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models', 'run_config_record',
-           'batches_per_epoch', 'dry_run', 'train']
+__all__ = ['ODOM_TRAIN', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'networks_to_train', 'step_plan', 'train_step',
+           'benchmark_settings', 'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head',
+           'init_disparity_bias', 'build_models', 'run_config_record', 'check_out_dir', 'resume_differences',
+           'check_resume', 'batches_per_epoch', 'dry_run', 'train']
 
 # %% ../nbs/13_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -164,7 +165,8 @@ def _to(batch, device):
     return {k: (v.to(device, non_blocking=True) if torch.is_tensor(v) else v) for k, v in batch.items()}
 
 def _write_json(path, obj):
-    tmp = Path(str(path) + '.tmp'); tmp.write_text(json.dumps(obj, indent=1, default=str)); os.replace(tmp, path)
+    "Helper: write `obj` as JSON to `path` atomically (`data.atomic_write`: a per-process temporary name, then a rename)."
+    atomic_write(path, json.dumps(obj, indent=1, default=str).encode())
 
 def pose_head(pose_net) -> torch.nn.Conv2d:
     "Helper: the last 1x1 convolution of a `networks.PoseNet` (either kind), whose output, averaged and x0.01, is the pose."
@@ -197,6 +199,48 @@ def run_config_record(cfg: TrainConfig, device=None) -> dict:
                 device=dict(resolved=str(dev), name=torch.cuda.get_device_name(dev) if dev is not None and dev.type == 'cuda'
                             else platform.processor() or platform.machine(), threads=torch.get_num_threads()),
                 versions=dict(depthpose_nb=depthpose_nb.__version__, torch=torch.__version__, python=platform.python_version()))
+
+# %% ../nbs/13_training.ipynb #e2daf40b
+RUN_FOLDER_ENTRIES = ('config.json', 'metrics.json', 'log.jsonl', 'checkpoints', 'figures', 'summary.md', 'dry_run.json',
+                      'eval_test')
+RESUME_MAY_DIFFER = ('epochs', 'progress', 'num_workers', 'log_every', 'ckpt_every_steps', 'resume', 'dry_run', 'out_dir',
+                     'init_from', 'device')
+
+def check_out_dir(out_dir) -> Path:
+    """Helper: `out_dir` as a Path, after refusing an empty name and an existing folder that is not a run folder (it holds
+    entries other than `RUN_FOLDER_ENTRIES` (and their `.tmpPID` files) and `.ipynb` files, or a `config.json` that is not a run's record)."""
+    if not str(out_dir).strip(): raise ValueError("out_dir is empty: give the run a folder of its own, e.g. runs/NAME")
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir(): raise ValueError(f"out_dir {out} is a file: give the run a folder of its own")
+    if not out.is_dir(): return out
+    ours = lambda n: n.split('.tmp')[0] in RUN_FOLDER_ENTRIES or n.endswith('.ipynb')    # .tmpPID: an interrupted write
+    foreign = sorted(p.name for p in out.iterdir() if not ours(p.name))
+    if foreign:
+        raise ValueError(f"out_dir {out} is not a run folder (it holds {', '.join(foreign[:6])}{', ...' if len(foreign) > 6 else ''}); "
+                         "a run writes config.json, metrics.json, log.jsonl and checkpoints/ there: give a new or empty folder")
+    try: rec = json.loads((out / 'config.json').read_text()) if (out / 'config.json').is_file() else {}
+    except json.JSONDecodeError: rec = None
+    if rec is None or (rec and not (isinstance(rec.get('config'), dict) and 'ablation' in rec)):
+        raise ValueError(f"out_dir {out}: its config.json is not the record of a depthpose_nb run; give a new or empty folder")
+    return out
+
+def resume_differences(saved: dict, cfg: TrainConfig) -> list:
+    """Helper: `[(field, saved value, value now)]` for every setting outside `RESUME_MAY_DIFFER` in which `cfg` differs from
+    `saved` (a checkpoint's config dict; a field it lacks counts as equal: it predates the field)."""
+    now, saved = json.loads(json.dumps(asdict(cfg))), json.loads(json.dumps(saved, default=str))
+    return [(k, saved[k], v) for k, v in now.items() if k not in RESUME_MAY_DIFFER and k in saved and saved[k] != v]
+
+def check_resume(cfg: TrainConfig, last) -> None:
+    "Helper: with `cfg.resume` and a checkpoint `last`, fail unless `cfg` continues the run it holds (`resume_differences`)."
+    if not (cfg.resume and Path(last).exists()): return
+    saved = read_checkpoint(last).get('config')
+    diff = resume_differences(saved, cfg) if isinstance(saved, dict) else []
+    if diff:
+        fields = '; '.join(f"{k}: {a!r} in the checkpoint, {b!r} now" for k, a, b in diff)
+        back = ' '.join(f"-p {k} {a}" for k, a, _ in diff if not isinstance(a, (list, dict)))
+        raise ValueError(f"{last} is a run with other settings ({fields}). Resuming would mix two configurations: give a new "
+                         f"out_dir for the new settings, or run with the checkpoint's values ({back}); settings that may "
+                         f"change on resume: {', '.join(RESUME_MAY_DIFFER)}")
 
 # %% ../nbs/13_training.ipynb #4b7cd884
 def batches_per_epoch(cfg: TrainConfig, n_snippets: int) -> int:
@@ -235,7 +279,9 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
     `max_steps` stops after that many optimisation steps in this call (for tests and timing), checkpointing first."""
     cfg = validate(cfg)
     device = resolve_device(cfg.device)
-    out = Path(cfg.out_dir); (out / 'checkpoints').mkdir(parents=True, exist_ok=True)
+    out = check_out_dir(cfg.out_dir)                           # before any work: a foreign folder, a run with other settings
+    check_resume(cfg, out / 'checkpoints' / 'last.pt')
+    (out / 'checkpoints').mkdir(parents=True, exist_ok=True)
     if cfg.dry_run: return dry_run(cfg)
     random.seed(cfg.seed); np.random.seed(cfg.seed); torch.manual_seed(cfg.seed)
     train_ds, tests = prepare_data(cfg)

@@ -21,8 +21,8 @@ def crafted(path, marker):
 
 def smoke(tmp_path_factory, out, **kw):
     data = tmp_path_factory.getbasetemp() / 'data' / 'synthetic'          # the tiny benchmark the other tests share
-    return training.smoke_config(training.validate(dict(ablation='baseline', smoke=True, out_dir=str(out), data_path=str(data),
-                                                        progress=False, **kw)))
+    return training.smoke_config(training.validate({**dict(ablation='baseline', smoke=True, out_dir=str(out), data_path=str(data),
+                                                           progress=False), **kw}))
 
 
 def test_resume_refuses_a_pickle(tmp_path, tmp_path_factory):
@@ -60,3 +60,25 @@ def test_synthetic_run_never_writes_into_a_kitti_folder(tmp_path, tmp_path_facto
     cfg = training.validate(dict(ablation='baseline', out_dir=str(tmp_path / 'run'), data_path=str(root), progress=False))
     with pytest.raises(ValueError, match="did you mean dataset='kitti_odom'"): training.train(cfg)
     assert digest() == before
+
+
+def test_resume_under_other_settings_fails_before_any_work(tmp_path, tmp_path_factory):
+    import json
+    out = tmp_path / 'run'
+    training.train(smoke(tmp_path_factory, out))                                        # a finished baseline run
+    before = {n: (out / n).read_text() for n in ('config.json', 'metrics.json')}
+    cfg = smoke(tmp_path_factory, out, lr=0.5)
+    cfg = training.validate({**training.asdict(cfg), 'ablation': 'full'})
+    with pytest.raises(ValueError, match=r"ablation: 'baseline' in the checkpoint, 'full' now; lr: .* new out_dir"):
+        training.train(cfg)
+    assert {n: (out / n).read_text() for n in before} == before                       # nothing rewritten under the wrong name
+    assert json.loads(before['config.json'])['ablation']['name'] == 'baseline'
+    again = training.train(smoke(tmp_path_factory, out, progress=True, num_workers=0))   # settings that may differ
+    assert again['final'] == json.loads(before['metrics.json'])['final']
+
+
+def test_out_dir_must_be_a_run_folder(tmp_path, tmp_path_factory):
+    mine = tmp_path / 'thesis'; mine.mkdir(); (mine / 'chapter1.tex').write_text('my work')
+    with pytest.raises(ValueError, match='is not a run folder'): training.train(smoke(tmp_path_factory, mine))
+    assert sorted(p.name for p in mine.iterdir()) == ['chapter1.tex']
+    with pytest.raises(ValueError, match='out_dir is empty'): training.train(smoke(tmp_path_factory, ''))
