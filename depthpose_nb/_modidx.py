@@ -652,4 +652,5 @@ d = { 'settings': { 'branch': 'main',
                                        'depthpose_nb.training.step_plan': ('training.html#step_plan', 'depthpose_nb/training.py'),
                                        'depthpose_nb.training.train': ('training.html#train', 'depthpose_nb/training.py'),
                                        'depthpose_nb.training.train_step': ('training.html#train_step', 'depthpose_nb/training.py'),
+                                       'depthpose_nb.training.trim_log': ('training.html#trim_log', 'depthpose_nb/training.py'),
                                        'depthpose_nb.training.warmup_lr': ('training.html#warmup_lr', 'depthpose_nb/training.py')}}}

@@ -164,7 +164,7 @@ def validate(cfg: TrainConfig | dict) -> TrainConfig:
                  'log_every'):
         if getattr(c, name) < 1: raise ValueError(f"{name} must be >= 1, got {getattr(c, name)}")
     for name in ('num_workers', 'steps_per_epoch', 'icp_iters', 'icp_radius', 'lowrank_samples', 'eval_frames', 'ckpt_every_steps',
-                 'warmup_steps', 'automask_warmup_steps'):
+                 'warmup_steps', 'automask_warmup_steps', 'seed'):
         if getattr(c, name) < 0: raise ValueError(f"{name} must be >= 0, got {getattr(c, name)}")
     if not (0 < c.min_depth < c.max_depth): raise ValueError(f"need 0 < min_depth < max_depth, got {c.min_depth}, {c.max_depth}")
     if not c.lr > 0: raise ValueError(f"lr must be > 0, got {c.lr}")

@@ -25,7 +25,7 @@ from .checkpoint import (CKPT_FORMAT, architecture, build_networks, rng_state, s
 __all__ = ['ODOM_TRAIN', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'networks_to_train', 'step_plan', 'train_step',
            'benchmark_settings', 'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head',
            'init_disparity_bias', 'build_models', 'run_config_record', 'check_out_dir', 'resume_differences',
-           'check_resume', 'batches_per_epoch', 'dry_run', 'train']
+           'check_resume', 'trim_log', 'batches_per_epoch', 'dry_run', 'train']
 
 # %% ../nbs/13_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -125,7 +125,8 @@ def prepare_data(cfg: TrainConfig):
         test_seqs = list(cfg.test_sequences)
     if cfg.dataset == 'synthetic':
         root = data_root(cfg)                             # the smoke run renders its own tiny benchmark beside data_path
-        manifest = synthetic.render_benchmark(root, seed=cfg.seed if cfg.smoke else 0, progress=cfg.progress,
+        # the benchmark is data: the same for every run seed (seed 0), so runs of several seeds share one folder
+        manifest = synthetic.render_benchmark(root, seed=0, progress=cfg.progress,
                                               workers=1 if cfg.smoke else min(2, os.cpu_count() or 1),
                                               **benchmark_settings(cfg))
         train_seqs = list(cfg.train_sequences) or list(manifest['train_sequences'])
@@ -242,6 +243,17 @@ def check_resume(cfg: TrainConfig, last) -> None:
                          f"out_dir for the new settings, or run with the checkpoint's values ({back}); settings that may "
                          f"change on resume: {', '.join(RESUME_MAY_DIFFER)}")
 
+def trim_log(path, step: int) -> None:
+    "Helper: drop the lines of log.jsonl `path` past global `step` (a resumed run trains those steps again and logs them anew)."
+    path = Path(path)
+    if not path.is_file(): return
+    keep = []
+    for line in path.read_text().splitlines():
+        try: rec = json.loads(line)
+        except json.JSONDecodeError: continue                  # a line cut by a kill
+        if isinstance(rec, dict) and rec.get('step', 0) <= step: keep.append(line)
+    atomic_write(path, ''.join(l + '\n' for l in keep).encode())
+
 # %% ../nbs/13_training.ipynb #4b7cd884
 def batches_per_epoch(cfg: TrainConfig, n_snippets: int) -> int:
     "Helper: optimisation steps in one epoch: a full pass (drop_last), capped by `steps_per_epoch` when that is set."
@@ -281,6 +293,8 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
     device = resolve_device(cfg.device)
     out = check_out_dir(cfg.out_dir)                           # before any work: a foreign folder, a run with other settings
     check_resume(cfg, out / 'checkpoints' / 'last.pt')
+    if cfg.init_from and not (cfg.resume and (out / 'checkpoints' / 'last.pt').exists()):
+        read_checkpoint(cfg.init_from)                         # a missing or bad init_from fails now, not after the data
     (out / 'checkpoints').mkdir(parents=True, exist_ok=True)
     if cfg.dry_run: return dry_run(cfg)
     random.seed(cfg.seed); np.random.seed(cfg.seed); torch.manual_seed(cfg.seed)
@@ -299,6 +313,7 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
         st = load_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers)
         history, epoch0, step, skip = st['history'], st['epoch'], st['step'], st['batch_in_epoch']
         set_rng_state(st['rng'], gen)
+        trim_log(out / 'log.jsonl', step)                   # steps logged after this checkpoint are trained again
         print(f"resuming {last}: epoch {epoch0}, step {step}, batch {skip} of the epoch")
     _write_json(out / 'config.json', run_config_record(cfg, device))
     if not history and tests and cfg.eval_untrained:           # epoch 0: the untrained networks, the reference for "learns"

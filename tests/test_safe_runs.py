@@ -82,3 +82,24 @@ def test_out_dir_must_be_a_run_folder(tmp_path, tmp_path_factory):
     with pytest.raises(ValueError, match='is not a run folder'): training.train(smoke(tmp_path_factory, mine))
     assert sorted(p.name for p in mine.iterdir()) == ['chapter1.tex']
     with pytest.raises(ValueError, match='out_dir is empty'): training.train(smoke(tmp_path_factory, ''))
+
+
+def test_small_ones(tmp_path, tmp_path_factory):
+    import json
+    # a smoke run of another seed uses the same smoke benchmark (the benchmark is data, not the run's seed)
+    training.train(smoke(tmp_path_factory, tmp_path / 's0'), max_steps=1)
+    training.train(smoke(tmp_path_factory, tmp_path / 's3', seed=3), max_steps=1)
+    # a negative seed names the parameter
+    with pytest.raises(ValueError, match='seed must be >= 0'): training.validate(dict(seed=-1))
+    # a missing init_from fails before any data is prepared (a new data_path stays empty)
+    fresh = tmp_path / 'new_data'
+    cfg = training.validate(dict(out_dir=str(tmp_path / 'i'), data_path=str(fresh), init_from=str(tmp_path / 'nope.pt'), progress=False))
+    with pytest.raises(FileNotFoundError, match='checkpoint not found'): training.train(cfg)
+    assert not fresh.exists()
+    # log.jsonl after a resume: each step once (a kill after logging step 3 but before its checkpoint)
+    out = tmp_path / 'log_run'
+    training.train(smoke(tmp_path_factory, out), max_steps=2)
+    with open(out / 'log.jsonl', 'a') as f: f.write(json.dumps(dict(step=3, loss=0.)) + '\n')
+    training.train(smoke(tmp_path_factory, out))
+    steps = [json.loads(l)['step'] for l in (out / 'log.jsonl').read_text().splitlines()]
+    assert steps == sorted(set(steps)) == list(range(1, steps[-1] + 1)), steps
