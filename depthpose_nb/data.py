@@ -45,6 +45,10 @@ def read_calib_file(path, keep_text: bool = False) -> dict:
             if not keep_text:
                 raise ValueError(f"{path}:{i}: non-numeric value in {line!r}; fix or regenerate the calibration file") from None
             out[key.strip()] = vals.strip()
+            continue
+        if not np.isfinite(out[key.strip()]).all():
+            raise ValueError(f"{path}:{i}: {key.strip()} holds a non-finite number (nan or inf) in {line!r}; fix or regenerate "
+                             "the calibration file")
     return out
 
 # %% ../nbs/04_data.ipynb #959858da
@@ -59,6 +63,8 @@ def read_kitti_poses(path) -> np.ndarray:
         except ValueError: v = []
         if len(v) != 12:
             raise ValueError(f"{path}:{i}: expected 12 numbers (row-major 3x4 T_w_cam), got {line!r}; fix or regenerate the pose file")
+        if not np.isfinite(v).all():
+            raise ValueError(f"{path}:{i}: a non-finite number (nan or inf) in {line!r}; fix or regenerate the pose file")
         rows.append(v)
     if not rows: raise ValueError(f"{path}: no poses in file; regenerate it")
     T = np.zeros((len(rows), 4, 4)); T[:, :3, :] = np.array(rows).reshape(-1, 3, 4); T[:, 3, 3] = 1

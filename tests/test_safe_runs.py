@@ -103,3 +103,18 @@ def test_small_ones(tmp_path, tmp_path_factory):
     training.train(smoke(tmp_path_factory, out))
     steps = [json.loads(l)['step'] for l in (out / 'log.jsonl').read_text().splitlines()]
     assert steps == sorted(set(steps)) == list(range(1, steps[-1] + 1)), steps
+
+
+def test_nan_in_calibration_or_poses_is_named(tmp_path):
+    from depthpose_nb import fixtures
+    from depthpose_nb.data import OdometrySnippets
+    fixtures.write_toy_sequence(tmp_path, '00', n_frames=4)
+    calib = tmp_path / 'sequences' / '00' / 'calib.txt'
+    good = calib.read_text()
+    calib.write_text(good.replace('3.000000000000e+01', 'nan', 1))
+    with pytest.raises(ValueError, match=r'calib.txt:1: P0 holds a non-finite number'): OdometrySnippets(tmp_path, ['00'], 12, 32)
+    calib.write_text(good)
+    poses = tmp_path / 'poses' / '00.txt'
+    lines = poses.read_text().splitlines(); lines[2] = lines[2].replace(lines[2].split()[3], 'inf')
+    poses.write_text('\n'.join(lines) + '\n')
+    with pytest.raises(ValueError, match=r'00.txt:3: a non-finite number'): OdometrySnippets(tmp_path, ['00'], 12, 32)
