@@ -25,7 +25,7 @@ from .checkpoint import (CKPT_FORMAT, architecture, build_networks, rng_state, s
 __all__ = ['ODOM_TRAIN', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'networks_to_train', 'step_plan', 'train_step',
            'benchmark_settings', 'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head',
            'init_disparity_bias', 'build_models', 'run_config_record', 'check_out_dir', 'resume_differences',
-           'check_resume', 'trim_log', 'batches_per_epoch', 'dry_run', 'train']
+           'check_resume', 'trim_log', 'run_lock', 'batches_per_epoch', 'dry_run', 'train']
 
 # %% ../nbs/13_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -203,7 +203,7 @@ def run_config_record(cfg: TrainConfig, device=None) -> dict:
 
 # %% ../nbs/13_training.ipynb #e2daf40b
 RUN_FOLDER_ENTRIES = ('config.json', 'metrics.json', 'log.jsonl', 'checkpoints', 'figures', 'summary.md', 'dry_run.json',
-                      'eval_test')
+                      'eval_test', 'run.lock')
 RESUME_MAY_DIFFER = ('epochs', 'progress', 'num_workers', 'log_every', 'ckpt_every_steps', 'resume', 'dry_run', 'out_dir',
                      'init_from', 'device')
 
@@ -254,6 +254,35 @@ def trim_log(path, step: int) -> None:
         if isinstance(rec, dict) and rec.get('step', 0) <= step: keep.append(line)
     atomic_write(path, ''.join(l + '\n' for l in keep).encode())
 
+def _pid_alive(pid: int) -> bool:
+    try: os.kill(pid, 0)
+    except ProcessLookupError: return False
+    except PermissionError: return True                        # alive, another user's
+    return True
+
+@contextlib.contextmanager
+def run_lock(out_dir):
+    """Hold `out_dir/run.lock` (pid, host, start time) while a run writes into `out_dir`. A lock held by a live process
+    fails with who holds it; one left by a process that is gone (same host, dead pid) is taken over with a warning."""
+    path = Path(out_dir) / 'run.lock'
+    me = dict(pid=os.getpid(), host=platform.node(), started=time.strftime('%Y-%m-%d %H:%M:%S'))
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            with os.fdopen(fd, 'w') as f: f.write(json.dumps(me))
+            break
+        except FileExistsError:
+            try: held = json.loads(path.read_text())
+            except (OSError, json.JSONDecodeError): held = {}
+            if held.get('host') == me['host'] and isinstance(held.get('pid'), int) and not _pid_alive(held['pid']):
+                print(f"warning: taking over {path}: its run (pid {held['pid']}, started {held.get('started')}) is gone")
+                path.unlink(missing_ok=True); continue
+            raise RuntimeError(f"{out_dir} is in use by another run (pid {held.get('pid')} on {held.get('host')}, started "
+                               f"{held.get('started')}); wait for it, or give this run another out_dir. If that run is gone "
+                               f"(another machine), delete {path}") from None
+    try: yield path
+    finally: path.unlink(missing_ok=True)
+
 # %% ../nbs/13_training.ipynb #4b7cd884
 def batches_per_epoch(cfg: TrainConfig, n_snippets: int) -> int:
     "Helper: optimisation steps in one epoch: a full pass (drop_last), capped by `steps_per_epoch` when that is set."
@@ -295,7 +324,13 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
     check_resume(cfg, out / 'checkpoints' / 'last.pt')
     if cfg.init_from and not (cfg.resume and (out / 'checkpoints' / 'last.pt').exists()):
         read_checkpoint(cfg.init_from)                         # a missing or bad init_from fails now, not after the data
-    (out / 'checkpoints').mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
+    with run_lock(out):                                          # one run at a time in a folder
+        return _train(cfg, device, out, max_steps)
+
+def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None) -> dict:
+    "Helper: `train` in its checked and locked run folder."
+    (out / 'checkpoints').mkdir(exist_ok=True)
     if cfg.dry_run: return dry_run(cfg)
     random.seed(cfg.seed); np.random.seed(cfg.seed); torch.manual_seed(cfg.seed)
     train_ds, tests = prepare_data(cfg)

@@ -118,3 +118,18 @@ def test_nan_in_calibration_or_poses_is_named(tmp_path):
     lines = poses.read_text().splitlines(); lines[2] = lines[2].replace(lines[2].split()[3], 'inf')
     poses.write_text('\n'.join(lines) + '\n')
     with pytest.raises(ValueError, match=r'00.txt:3: a non-finite number'): OdometrySnippets(tmp_path, ['00'], 12, 32)
+
+
+def test_two_runs_do_not_share_a_folder(tmp_path, tmp_path_factory):
+    import json, platform
+    out = tmp_path / 'run'; out.mkdir()
+    other = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])          # a live run holding the folder
+    try:
+        (out / 'run.lock').write_text(json.dumps(dict(pid=other.pid, host=platform.node(), started='now')))
+        with pytest.raises(RuntimeError, match=f'in use by another run \\(pid {other.pid}'):
+            training.train(smoke(tmp_path_factory, out))
+        assert sorted(p.name for p in out.iterdir()) == ['run.lock']                        # nothing written
+    finally:
+        other.kill(); other.wait()
+    training.train(smoke(tmp_path_factory, out), max_steps=1)                              # its pid is gone: taken over
+    assert not (out / 'run.lock').exists()
