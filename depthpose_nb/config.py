@@ -4,7 +4,7 @@
 
 # %% ../nbs/10_config.ipynb #bdeacb32
 from __future__ import annotations
-import dataclasses, math
+import dataclasses, difflib, math
 from pathlib import Path
 from dataclasses import dataclass, field, asdict
 import torch
@@ -145,7 +145,10 @@ def validate(cfg: TrainConfig | dict) -> TrainConfig:
     if isinstance(cfg, TrainConfig): cfg = asdict(cfg)
     known = {f.name: f for f in dataclasses.fields(TrainConfig)}
     unknown = sorted(set(cfg) - set(known))
-    if unknown: raise ValueError(f"unknown parameter(s) {unknown}; valid parameters: {', '.join(known)}")
+    if unknown:
+        close = [m for u in unknown for m in difflib.get_close_matches(u, known, n=1)]
+        hint = f" (did you mean {', '.join(repr(m) for m in close)}?)" if close else ''
+        raise ValueError(f"unknown parameter(s) {unknown}{hint}; valid parameters: {', '.join(known)}")
     types = {'str | None': None, 'str': str, 'int': int, 'float': float, 'bool': bool, 'tuple': tuple, 'dict': dict}
     out = {}
     for name, value in cfg.items():

@@ -51,3 +51,19 @@ def test_unknown_ablation_fails_and_lists_valid(tmp_path):
     assert r.returncode != 0
     text = r.stdout + r.stderr
     assert 'no_such_row' in text and 'l3d_log_ep_lr_sub' in text
+
+
+def test_papermill_parses_every_parameter():
+    "papermill's own parser of the parameters cell sees every TrainConfig field (a comment it cannot parse hides a field)"
+    import papermill
+    from depthpose_nb import config
+    seen = papermill.inspect_notebook(str(NB))
+    fields = [f.name for f in dataclasses.fields(config.TrainConfig)]
+    assert sorted(seen) == sorted(fields), sorted(set(fields) - set(seen))
+
+
+def test_a_misspelt_parameter_fails_naming_the_closest(tmp_path):
+    r = run_pm(tmp_path, ('heigth', 128), ('smoke', True), ('out_dir', tmp_path / 'run'))
+    assert r.returncode != 0
+    assert "unknown parameter(s) ['heigth']" in r.stderr + r.stdout and "did you mean 'height'" in r.stderr + r.stdout, r.stderr[-3000:]
+    assert not (tmp_path / 'run').exists()                                   # before any work
