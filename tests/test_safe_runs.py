@@ -133,3 +133,22 @@ def test_two_runs_do_not_share_a_folder(tmp_path, tmp_path_factory):
         other.kill(); other.wait()
     training.train(smoke(tmp_path_factory, out), max_steps=1)                              # its pid is gone: taken over
     assert not (out / 'run.lock').exists()
+
+
+def test_checkpoint_writes_are_atomic(tmp_path, monkeypatch):
+    "a write cut short (a kill inside torch.save) leaves the previous file, never a truncated one under the final name"
+    from depthpose_nb import networks
+    cfg = training.TrainConfig()
+    dn, pn = checkpoint.build_networks(checkpoint.architecture(cfg))
+    for name, kw in (('last.pt', dict(optimizers={}, schedulers={})), ('epoch_01.pt', {})):
+        path = tmp_path / name
+        checkpoint.save_checkpoint(path, cfg, dn, pn, **kw)
+        good = path.read_bytes()
+        real_save = torch.save
+        def cut(obj, f, *a, **k):
+            Path(f).write_bytes(b'PK\x03\x04 truncated'); raise KeyboardInterrupt
+        monkeypatch.setattr(torch, 'save', cut)
+        with pytest.raises(KeyboardInterrupt): checkpoint.save_checkpoint(path, cfg, dn, pn, **kw)
+        monkeypatch.setattr(torch, 'save', real_save)
+        assert path.read_bytes() == good
+        checkpoint.read_checkpoint(path)
