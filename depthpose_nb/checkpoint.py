@@ -63,13 +63,16 @@ def rng_state(generator=None) -> dict:
     """Helper: the state of every RNG a run uses (and of `generator`, the run's sampling generator), as tensors and plain
     Python values only, so that a checkpoint holding it loads with `torch.load(weights_only=True)`: numpy's MT19937 key
     becomes an int64 tensor."""
-    kind, keys, pos, has_gauss, cached = np.random.get_state()
-    s = dict(python=random.getstate(), torch=torch.get_rng_state(),
-             numpy=dict(kind=str(kind), keys=torch.from_numpy(keys.astype(np.int64)), pos=int(pos), has_gauss=int(has_gauss),
-                        cached_gaussian=float(cached)))
+    s = dict(python=random.getstate(), torch=torch.get_rng_state(), numpy=_numpy_state_dict(np.random.get_state()))
     if generator is not None: s['generator'] = generator.get_state()
     if torch.cuda.is_available(): s['cuda'] = torch.cuda.get_rng_state_all()
     return s
+
+def _numpy_state_dict(state) -> dict:
+    "Helper: numpy's `get_state()` tuple as tensors and plain values (the MT19937 key as an int64 tensor)."
+    kind, keys, pos, has_gauss, cached = state
+    return dict(kind=str(kind), keys=torch.from_numpy(np.asarray(keys).astype(np.int64)), pos=int(pos), has_gauss=int(has_gauss),
+                cached_gaussian=float(cached))
 
 def _numpy_state(n):
     "Helper: numpy's `get_state()` tuple from `rng_state()['numpy']` (or the tuple itself, as format /2 stored it)."
@@ -180,10 +183,7 @@ def convert_checkpoint(src, dst=None) -> Path:
     except pickle.UnpicklingError as e: raise ValueError(needs_pickle_message(src, e).split('. It looks like')[0]) from None
     fmt = state.get('format') if isinstance(state, dict) else None
     if fmt not in READABLE_FORMATS: check_checkpoint_format(state, src)
-    if isinstance(state.get('rng', {}).get('numpy'), tuple):
-        kind, keys, pos, has_gauss, cached = state['rng']['numpy']
-        state['rng']['numpy'] = dict(kind=str(kind), keys=torch.from_numpy(np.asarray(keys).astype(np.int64)), pos=int(pos),
-                                     has_gauss=int(has_gauss), cached_gaussian=float(cached))
+    if isinstance(state.get('rng', {}).get('numpy'), tuple): state['rng']['numpy'] = _numpy_state_dict(state['rng']['numpy'])
     state['format'] = CKPT_FORMAT
     tmp = dst.with_name(f'{dst.name}.tmp{os.getpid()}')
     torch.save(state, tmp); os.replace(tmp, dst)

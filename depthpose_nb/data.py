@@ -304,7 +304,8 @@ def atomic_write(path, data):
     os.replace(tmp, path)
 
 def _png(img):
-    "helper: PNG bytes of an (H, W) or (H, W, 3 RGB) uint8 / uint16 array"
+    "helper: PNG bytes of an (H, W) or (H, W, 3 RGB) uint8 / uint16 array (another dtype is an error)"
+    if img.dtype not in (np.uint8, np.uint16): raise TypeError(f'a PNG holds uint8 or uint16 pixels, got {img.dtype}')
     if img.ndim == 3: img = img[..., ::-1]                       # OpenCV writes BGR
     ok, buf = cv2.imencode('.png', np.ascontiguousarray(img))
     if not ok: raise RuntimeError('PNG encoding failed')
@@ -321,7 +322,7 @@ def write_frame(seq_dir, i, rgb, depth=None, moving=None, camera: int = 2):
         if depth.max(initial=0) * 256 > 65535: raise ValueError('depth above 255.99 m cannot be stored in KITTI uint16 PNG')
         atomic_write(seq_dir / f'depth_{camera}' / name, _png(np.round(depth * 256).astype(np.uint16)))
     if moving is not None: atomic_write(seq_dir / f'moving_{camera}' / name, _png(np.asarray(moving).astype(np.uint8) * 255))
-    atomic_write(seq_dir / f'image_{camera}' / name, _png(np.asarray(rgb, np.uint8)))
+    atomic_write(seq_dir / f'image_{camera}' / name, _png(rgb))
 
 def read_frame(seq_dir, i):
     """Read frame i of a sequence folder (helper) -> (rgb (H, W, 3) uint8, depth (H, W) float32 metres (0 invalid), moving

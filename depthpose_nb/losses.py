@@ -153,8 +153,8 @@ def compute_terms(batch: dict, depth_net, pose_net, spec: LossSpec, generator=No
     ident = photometric.identity_errors(target, sources)                     # the auto-mask's, the same at every scale
     for k, (disp, depth) in enumerate(zip(disps, depths)):
         if k == 0:
-            warped, inb = geometry.sample_image(src_f, flat(rep['pix']))
-            valid = inb * flat(rep['in_front'])
+            warped, inb0 = geometry.sample_image(src_f, flat(rep['pix']))      # inb0: p_s' inside the source image
+            valid = inb0 * flat(rep['in_front'])
         else:
             warped, valid = geometry.warp_image(src_f, flat(depth[:, None].expand(B, S, 1, H, W)), Tf, Kr, iKr)
         loss_k, _, mask_k = photometric.photometric_loss(target, warped.reshape(B, S, 3, H, W), sources,
@@ -186,7 +186,7 @@ def compute_terms(batch: dict, depth_net, pose_net, spec: LossSpec, generator=No
         terms['icp_valid_frac'] = valid_icp.mean().detach()
     if spec.needs_epipolar_matrix:
         pix_rep = flat(rep['pix'])
-        ok = geometry.in_image_mask(pix_rep, H, W) * (flat(rep['z']) > 1e-3).float() * flat(mask0[:, None].expand(B, S, 1, H, W))
+        ok = inb0 * (flat(rep['z']) > 1e-3).float() * flat(mask0[:, None].expand(B, S, 1, H, W))
         grid = geometry.pixel_grid(H, W, device=imgs.device).expand(B * S, 2, H, W)
         E = epipolar.epipolar_matrix(grid, pix_rep, ok, num_samples=spec.lowrank_samples or None, generator=generator)
         if spec.lr: terms['lr'] = epipolar.low_rank_loss(E)

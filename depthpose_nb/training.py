@@ -4,21 +4,20 @@
 
 # %% ../nbs/13_training.ipynb #e9544552
 from __future__ import annotations
-import contextlib, copy, dataclasses, json, math, os, platform, random, tempfile, time
-from dataclasses import dataclass, field, asdict
+import contextlib, json, math, os, platform, random, tempfile, time
+from dataclasses import asdict
 from pathlib import Path
 import numpy as np
 import torch
-import torch.nn.functional as F
 from tqdm.auto import tqdm
 
-from . import geometry, photometric, networks, evaluation
+from . import photometric
 from .data import OdometrySnippets, atomic_write
 from .evaluate import evaluate_sequences
 from .losses import loss_spec, compute_terms, combine
-from .config import (LossWeights, Ablation, ABLATIONS, get_ablation, DATASETS, POLICIES, SCHEDULES, PRECISIONS,
-                                 TrainConfig, validate, SMOKE, smoke_config, policy_of, resolve_device, data_root)
-from .checkpoint import (CKPT_FORMAT, architecture, build_networks, rng_state, set_rng_state, save_checkpoint,
+from .config import (ABLATIONS, get_ablation, SCHEDULES, PRECISIONS, TrainConfig, validate, SMOKE, smoke_config,
+                                 policy_of, resolve_device, data_root)   # ABLATIONS, PRECISIONS, SMOKE, smoke_config, CKPT_FORMAT: used as training.*
+from .checkpoint import (CKPT_FORMAT, architecture, build_networks, set_rng_state, save_checkpoint,
                                      load_checkpoint, read_checkpoint)
 
 # %% auto #0
@@ -321,8 +320,9 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
     cfg = validate(cfg)
     device = resolve_device(cfg.device)
     out = check_out_dir(cfg.out_dir)                           # before any work: a foreign folder, a run with other settings
-    check_resume(cfg, out / 'checkpoints' / 'last.pt')
-    if cfg.init_from and not (cfg.resume and (out / 'checkpoints' / 'last.pt').exists()):
+    last = out / 'checkpoints' / 'last.pt'
+    check_resume(cfg, last)
+    if cfg.init_from and not (cfg.resume and last.exists()):
         read_checkpoint(cfg.init_from)                         # a missing or bad init_from fails now, not after the data
     out.mkdir(parents=True, exist_ok=True)
     with run_lock(out):                                          # one run at a time in a folder

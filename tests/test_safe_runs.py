@@ -137,7 +137,6 @@ def test_two_runs_do_not_share_a_folder(tmp_path, tmp_path_factory):
 
 def test_checkpoint_writes_are_atomic(tmp_path, monkeypatch):
     "a write cut short (a kill inside torch.save) leaves the previous file, never a truncated one under the final name"
-    from depthpose_nb import networks
     cfg = training.TrainConfig()
     dn, pn = checkpoint.build_networks(checkpoint.architecture(cfg))
     for name, kw in (('last.pt', dict(optimizers={}, schedulers={})), ('epoch_01.pt', {})):
