@@ -16,8 +16,8 @@ from .config import TrainConfig, resolve_device
 # %% auto #0
 __all__ = ['CKPT_FORMAT', 'READABLE_FORMATS', 'OLD_CKPT_FORMATS', 'ARCHITECTURE_KEYS', 'NUMPY_ARRAY_GLOBALS',
            'check_checkpoint_format', 'architecture', 'check_architecture', 'build_networks', 'rng_state',
-           'set_rng_state', 'save_checkpoint', 'needs_pickle_message', 'read_checkpoint', 'load_checkpoint',
-           'convert_checkpoint', 'load_models']
+           'set_rng_state', 'non_finite_weights', 'save_checkpoint', 'needs_pickle_message', 'read_checkpoint',
+           'load_checkpoint', 'convert_checkpoint', 'load_models']
 
 # %% ../nbs/11_checkpoint.ipynb #d3bc5d0c
 CKPT_FORMAT = 'depthpose_nb/3'   # 3: only tensors and plain values (loads with weights_only=True); 2: the pose net is given
@@ -86,14 +86,26 @@ def set_rng_state(s: dict, generator=None):
     if 'cuda' in s and torch.cuda.is_available(): torch.cuda.set_rng_state_all(s['cuda'])
 
 # %% ../nbs/11_checkpoint.ipynb #ca59f391
+def non_finite_weights(state_dicts: dict) -> list:
+    "Helper: the names `net.key` of the floating-point tensors in `state_dicts` ({net name: state dict}) that hold a NaN or inf."
+    return [f"{n}.{k}" for n, sd in state_dicts.items() if isinstance(sd, dict) for k, v in sd.items()
+            if torch.is_tensor(v) and v.is_floating_point() and not bool(torch.isfinite(v).all())]
+
+def _names(bad, n=3): return ', '.join(bad[:n]) + (f' and {len(bad) - n} more' if len(bad) > n else '')
+
 def save_checkpoint(path, cfg: TrainConfig, depth_net, pose_net, optimizers: dict | None = None, schedulers: dict | None = None,
                     epoch: int = 0, step: int = 0, batch_in_epoch: int = 0, history=(), generator=None):
     """The one writer of checkpoint files, atomic. With `optimizers` (a dict, possibly empty) the resumable state
     (`last.pt`): optimisers, `schedulers`, `batch_in_epoch`, `history`, the RNG states (and `generator`'s); without, the
-    weights of an epoch (`epoch_NN.pt`). Both carry format, architecture, config, both networks, epoch and step."""
-    path = Path(path); path.parent.mkdir(parents=True, exist_ok=True)
+    weights of an epoch (`epoch_NN.pt`). Both carry format, architecture, config, both networks, epoch and step.
+    Non-finite weights are never written (`FloatingPointError`): the file already at `path`, if any, stays as it was."""
+    path = Path(path)
     state = dict(format=CKPT_FORMAT, architecture=architecture(cfg), config=asdict(cfg),
                  depth_net=depth_net.state_dict(), pose_net=pose_net.state_dict(), epoch=epoch, step=step)
+    bad = non_finite_weights(dict(depth_net=state['depth_net'], pose_net=state['pose_net']))
+    if bad: raise FloatingPointError(f"not writing checkpoint {path}: non-finite weights in {_names(bad)}; the file already "
+                                     "there (if any) is kept")
+    path.parent.mkdir(parents=True, exist_ok=True)
     if optimizers is not None:
         state.update(optimizers={k: o.state_dict() for k, o in optimizers.items()},
                      schedulers={k: s.state_dict() for k, s in (schedulers or {}).items()},
@@ -150,6 +162,9 @@ def read_checkpoint(path) -> dict:
     return state
 
 def _load_weights(path, state, depth_net, pose_net):
+    bad = non_finite_weights({n: state[n] for n in ('depth_net', 'pose_net')})
+    if bad: raise ValueError(f"checkpoint {path} holds non-finite weights ({_names(bad)}): a run that diverged wrote it, or it "
+                             "was damaged; use an earlier checkpoint of the run (RUN/checkpoints/epoch_NN.pt) or start afresh")
     for name, net in (('depth_net', depth_net), ('pose_net', pose_net)):
         try: net.load_state_dict(state[name])
         except (RuntimeError, TypeError, AttributeError) as e:

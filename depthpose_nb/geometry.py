@@ -58,13 +58,19 @@ _PADDING = ('zeros', 'border', 'reflection')
 
 def sample_image(img, pix, padding_mode:str='border', mode:str='bilinear'):
     """helper (bilinear sampling of Eq. 3): read `img (B,C,Hs,Ws)` at pixel coords `pix (B,2,H,W)` (u, v; integer centres).
-    Returns `(warped (B,C,H,W), in_bounds (B,1,H,W) float)`; `in_bounds` = 1 where `pix` lies inside [0,Ws-1]x[0,Hs-1]."""
+    Returns `(warped (B,C,H,W), in_bounds (B,1,H,W) float)`; `in_bounds` = 1 where `pix` lies inside [0,Ws-1]x[0,Hs-1].
+    Non-finite `pix` (from a NaN or inf depth, pose or K upstream) is a `FloatingPointError`: `grid_sample`'s CPU backward
+    can crash the process on NaN coordinates."""
     if not torch.is_tensor(img) or img.dim() != 4:
         raise ValueError(f"img must be a (B,C,H,W) tensor, got {tuple(img.shape) if torch.is_tensor(img) else type(img).__name__}.")
     _check_map(pix, 2, 'pix', 'pixel coordinates (u, v)')
     if pix.dim() != 4 or pix.shape[0] != img.shape[0]:
         raise ValueError(f"pix must be (B,2,H,W) with the batch size of img ({img.shape[0]}), got {tuple(pix.shape)}.")
     if padding_mode not in _PADDING: raise ValueError(f"padding_mode must be one of {_PADDING}, got {padding_mode!r}.")
+    bad = ~torch.isfinite(pix).all(1)
+    if bad.any():
+        raise FloatingPointError(f"non-finite sampling coordinates pix: {int(bad.sum())} of {bad.numel()} pixels are NaN or inf "
+                                 "(the depth, pose or intrinsics they were projected with are not finite)")
     Hs, Ws = img.shape[-2:]
     grid = pixels_to_grid(pix.to(img.dtype), Hs, Ws)
     warped = F.grid_sample(img, grid, mode=mode, padding_mode=padding_mode, align_corners=True)

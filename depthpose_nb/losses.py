@@ -12,7 +12,8 @@ from .config import Ablation, TrainConfig, get_ablation
 
 # %% auto #0
 __all__ = ['SPEC_SETTINGS', 'DEPTH_TERMS', 'POSE_TERMS', 'objective_terms', 'LossSpec', 'loss_spec', 'pose_from_net',
-           'predict_poses', 'motion_depth_stats', 'depth_pyramid', 'reprojection', 'compute_terms', 'combine']
+           'predict_poses', 'motion_depth_stats', 'depth_pyramid', 'reprojection', 'DivergenceError', 'check_finite',
+           'compute_terms', 'objective_names', 'combine']
 
 # %% ../nbs/12_losses.ipynb #1bdc8015
 def objective_terms(ab: Ablation, which: str) -> Ablation:
@@ -126,6 +127,26 @@ def reprojection(depth, Ts, K, inv_K, eps: float = 1e-6) -> dict:
     pix, z = geometry.reproject(rep(depth), Ts.reshape(B * S, 4, 4), rep(K), rep(inv_K), eps)
     return dict(pix=pix.reshape(B, S, 2, H, W), z=z.reshape(B, S, 1, H, W), in_front=(z > eps).to(z.dtype).reshape(B, S, 1, H, W))
 
+# %% ../nbs/12_losses.ipynb #9d1b4bf3
+class DivergenceError(FloatingPointError):
+    """A quantity of a training step holds a NaN or inf. `what` names it; `samples` are the indices of the batch elements
+    where it does (None when it is not a per-snippet quantity, e.g. a loss term or a gradient); `message` replaces the
+    default text (the trainer's, with the step and the snippets)."""
+    def __init__(self, what: str, samples: list | None = None, message: str | None = None):
+        self.what, self.samples = what, samples
+        super().__init__(message or f"non-finite {what}" + (f" in batch element(s) {samples}" if samples is not None else ''))
+
+def check_finite(named: dict, batch_size: int | None = None):
+    """Raise `DivergenceError` for the first tensor of `named` ({what: tensor}) holding a NaN or inf; with `batch_size`, each
+    tensor's leading dimension (B, or B*S ordered batch-major) is the batch, and the error lists the bad elements.
+    One device synchronisation for all tensors when all are finite."""
+    ok = torch.stack([torch.isfinite(t).all() for t in named.values()])
+    if bool(ok.all()): return
+    what = list(named)[int((~ok).nonzero()[0, 0])]
+    if batch_size is None: raise DivergenceError(what)
+    per = torch.isfinite(named[what].reshape(batch_size, -1)).all(1)
+    raise DivergenceError(what, (~per).nonzero()[:, 0].tolist())
+
 # %% ../nbs/12_losses.ipynb #7e86a79a
 def compute_terms(batch: dict, depth_net, pose_net, spec: LossSpec, generator=None) -> dict:
     """Every loss term of Eq. (15)/(16) that `spec` asks for, for one batch (unweighted), and diagnostics.
@@ -135,7 +156,8 @@ def compute_terms(batch: dict, depth_net, pose_net, spec: LossSpec, generator=No
     Returns a dict of 0-dim tensors: ph (Eq. 3, mean over scales), smooth (Eq. 5, sum_k L_s^k / 2^k / num_scales),
     and where `spec` has them l3d (Eq. 6), ep (Eq. 14), lr (Eq. 12), sub (Eq. 13); plus the diagnostics 'mask_frac'
     (auto-mask), `motion_depth_stats` of the scale-0 target depth and the poses, and, with ICP, 'icp_valid_frac'.
-    The scale-0 re-projection (`reprojection`) is computed once and read by the warp, L_3D and E."""
+    The scale-0 re-projection (`reprojection`) is computed once and read by the warp, L_3D and E. A NaN or inf in K, the
+    depth, the poses or p_s' is a `DivergenceError` (`check_finite`) before any image is sampled."""
     imgs, imgs_aug = batch['images'], batch['images_aug']
     K, inv_K = batch['K'], batch['inv_K']
     B, Fn, _, H, W = imgs.shape
@@ -146,6 +168,9 @@ def compute_terms(batch: dict, depth_net, pose_net, spec: LossSpec, generator=No
     Ts = predict_poses(pose_net, imgs_aug, spec.frame_ids)                    # (B,S,4,4) T_{t->s}
     depths = depth_pyramid(disps, H, W, spec.min_depth, spec.max_depth)
     rep = reprojection(depths[0], Ts, K, inv_K)                              # Eq. (1)-(2) at scale 0, read below three times
+    check_finite({'intrinsics K (the batch K, inv_K)': torch.cat([K, inv_K], 1),   # before any image is sampled
+                  'depth (the depth network output)': torch.cat(depths, 1),
+                  'poses T_{t->s} (the pose network output)': Ts, "sampling coordinates p_s' (Eq. 2)": rep['pix']}, B)
     flat = lambda x: x.reshape(B * S, *x.shape[2:])
     Kr, iKr = flat(K[:, None].expand(B, S, 3, 3)), flat(inv_K[:, None].expand(B, S, 3, 3))
     Tf, src_f = flat(Ts), flat(sources)
@@ -197,10 +222,13 @@ def compute_terms(batch: dict, depth_net, pose_net, spec: LossSpec, generator=No
 DEPTH_TERMS = ('l3d', 'lr')      # Eq. (16) adds these to mu*L_ph + lambda_s*L_s
 POSE_TERMS = ('ep', 'sub')       # Eq. (15) adds these
 
+def objective_names(terms: dict, which: str) -> list:
+    "Helper: the names of the terms of `terms` that the objective `which` ('depth', 'pose', 'joint') sums, in its order."
+    extra = {'depth': DEPTH_TERMS, 'pose': POSE_TERMS, 'joint': DEPTH_TERMS + POSE_TERMS}[which]
+    return ['ph', 'smooth'] + [name for name in extra if name in terms]
+
 def combine(terms: dict, weights: dict, which: str) -> torch.Tensor:
     "Eq. (15) (`which='pose'`), Eq. (16) (`'depth'`) or their union counted once (`'joint'`) from unweighted `terms`."
-    extra = {'depth': DEPTH_TERMS, 'pose': POSE_TERMS, 'joint': DEPTH_TERMS + POSE_TERMS}[which]
     loss = terms['ph'] + weights['smooth'] * terms['smooth']
-    for name in extra:
-        if name in terms: loss = loss + weights[name] * terms[name]
+    for name in objective_names(terms, which)[2:]: loss = loss + weights[name] * terms[name]
     return loss

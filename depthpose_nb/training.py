@@ -14,17 +14,17 @@ from tqdm.auto import tqdm
 from . import photometric
 from .data import OdometrySnippets, atomic_write
 from .evaluate import evaluate_sequences
-from .losses import loss_spec, compute_terms, combine
+from .losses import loss_spec, compute_terms, combine, objective_names, check_finite, DivergenceError
 from .config import (ABLATIONS, get_ablation, SCHEDULES, PRECISIONS, TrainConfig, validate, SMOKE, smoke_config,
                                  policy_of, resolve_device, data_root)   # ABLATIONS, PRECISIONS, SMOKE, smoke_config, CKPT_FORMAT: used as training.*
 from .checkpoint import (CKPT_FORMAT, architecture, build_networks, set_rng_state, save_checkpoint,
                                      load_checkpoint, read_checkpoint)
 
 # %% auto #0
-__all__ = ['ODOM_TRAIN', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'networks_to_train', 'step_plan', 'train_step',
-           'benchmark_settings', 'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head',
+__all__ = ['ODOM_TRAIN', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'networks_to_train', 'step_plan', 'non_finite_gradients',
+           'train_step', 'benchmark_settings', 'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head',
            'init_disparity_bias', 'build_models', 'run_config_record', 'check_out_dir', 'resume_differences',
-           'check_resume', 'trim_log', 'run_lock', 'batches_per_epoch', 'dry_run', 'train']
+           'check_resume', 'trim_log', 'run_lock', 'divergence_message', 'batches_per_epoch', 'dry_run', 'train']
 
 # %% ../nbs/13_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -65,23 +65,48 @@ class _Frozen:
             for k, v in self.net.named_buffers(): v.copy_(self.buffers[k])
         self.net.train(self.was_training)
 
+def non_finite_gradients(nets: dict) -> tuple:
+    """Helper: `(network name, [parameter names])` of the first network of `nets` ({name: module}) whose gradients hold a
+    NaN or inf, else `(None, [])`. One device synchronisation per network when all are finite."""
+    for n, net in nets.items():
+        named = [(k, p.grad) for k, p in net.named_parameters() if p.grad is not None]
+        if named and not bool(torch.stack([torch.isfinite(g).all() for _, g in named]).all()):
+            return n, [k for k, g in named if not bool(torch.isfinite(g).all())]
+    return None, []
+
+def _terms_with_non_finite_gradient(batch, run, spec, cfg, which, net, generator) -> list:
+    "Helper: the terms of the objective whose own gradient in `net` is not finite (the forward pass again, same draws)."
+    terms = compute_terms(batch, run['depth'], run['pose'], spec, generator)
+    params = [p for p in net.parameters() if p.requires_grad]
+    bad = []
+    for name in objective_names(terms, which):
+        grads = torch.autograd.grad(terms[name], params, retain_graph=True, allow_unused=True)
+        if not all(bool(torch.isfinite(g).all()) for g in grads if g is not None): bad.append(name)
+    return bad
+
 def train_step(batch, depth_net, pose_net, optimizers: dict, cfg: TrainConfig, train: tuple, generator=None,
                ablation: str | None = None, automask: bool = True) -> dict:
     """Helper (Sec. III-D): one optimisation step of the networks named in `train` ('depth', 'pose' or both), with the
     terms of `ablation` (default `cfg.ablation`), Eq. (3) with (`automask=True`) or without the auto-mask.
-    Returns the unweighted terms (floats) and the loss that was minimised."""
+    Returns the unweighted terms (floats) and the loss that was minimised. A NaN or inf in the inputs of the sampling
+    (`compute_terms`), in a term or in a gradient raises `DivergenceError` before the optimiser step: nothing is updated."""
     which = 'joint' if len(train) == 2 else train[0]
     spec = loss_spec(cfg, ablation, which, automask)
     nets = dict(depth=depth_net, pose=pose_net)
+    draws = generator.get_state() if generator is not None else None
     with contextlib.ExitStack() as stack:                    # the net not in `train` runs forward only (see _Frozen)
         run = {n: net.train() if n in train else stack.enter_context(_Frozen(net)) for n, net in nets.items()}
         terms = compute_terms(batch, run['depth'], run['pose'], spec, generator)
+        check_finite({f"loss term {k}": terms[k] for k in objective_names(terms, which)})
         loss = combine(terms, cfg.weights_loss, which)
-        if not torch.isfinite(loss):
-            raise FloatingPointError(f"non-finite loss {loss.item()} (terms: { {k: float(v) for k, v in terms.items()} }); "
-                                     "lower lr or check the input batch")
         for o in optimizers.values(): o.zero_grad(set_to_none=True)     # also the frozen net's: no stale gradients
         loss.backward()
+        bad_net, bad_params = non_finite_gradients({n: nets[n] for n in train})
+        if bad_net:
+            if generator is not None: generator.set_state(draws)
+            culprits = _terms_with_non_finite_gradient(batch, run, spec, cfg, which, nets[bad_net], generator)
+            raise DivergenceError(f"gradient of the {bad_net} network ({len(bad_params)} parameters, e.g. {bad_params[0]}; "
+                                  f"terms whose gradient is not finite: {', '.join(culprits) or 'none alone'})")
         for n in train: optimizers[n].step()
     out = {k: float(v.detach()) for k, v in terms.items()}
     out['loss'] = float(loss.detach()); out['trained'] = '+'.join(train)
@@ -282,6 +307,21 @@ def run_lock(out_dir):
     try: yield path
     finally: path.unlink(missing_ok=True)
 
+# %% ../nbs/13_training.ipynb #7c9b899a
+def divergence_message(err: DivergenceError, batch: dict, cfg: TrainConfig, step: int, epoch: int, index: int,
+                       n_batches: int, last: Path) -> str:
+    """Helper: what a user reads when step `step` (1-based) of `epoch` (0-based), batch `index` (0-based) of `n_batches`,
+    raised `err`: the step, the quantity, the snippets (`err.samples` of `batch`, else all of it), the checkpoint the run
+    can resume from and what to do."""
+    idx = err.samples if err.samples else range(len(batch['frame']))
+    snippets = ', '.join(f"sequence {batch['sequence'][i]} frame {int(batch['frame'][i])}" for i in idx)
+    try: good = f"{last} (step {read_checkpoint(last)['step']}) is the last good state"
+    except (OSError, ValueError): good = "no checkpoint was written before it"
+    return (f"training diverged at step {step} (epoch {epoch + 1}, batch {index + 1} of {n_batches}): {err}; "
+            f"{'snippets' if err.samples else 'the batch held the snippets'}: {snippets}. The step was not applied and "
+            f"nothing was checkpointed: {good}. To fix: lower lr (now {cfg.lr:g}) or check those frames (images, calibration, "
+            "poses), then run again with the same out_dir to resume")
+
 # %% ../nbs/13_training.ipynb #4b7cd884
 def batches_per_epoch(cfg: TrainConfig, n_snippets: int) -> int:
     "Helper: optimisation steps in one epoch: a full pass (drop_last), capped by `steps_per_epoch` when that is set."
@@ -370,8 +410,11 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None) -> dict:
                     for o in optimizers.values():
                         for g in o.param_groups: g['lr'] = warmup_lr(cfg, epoch, step)
                 plan, t_step = step_plan(cfg, step, epoch), time.perf_counter()
-                r = train_step(_to(batch, device), depth_net, pose_net, optimizers, cfg, plan['which'], gen,
-                               ablation=plan['ablation'], automask=plan['automask'])
+                try:
+                    r = train_step(_to(batch, device), depth_net, pose_net, optimizers, cfg, plan['which'], gen,
+                                   ablation=plan['ablation'], automask=plan['automask'])
+                except DivergenceError as e:          # nothing of this step applied; last.pt is the last good state
+                    raise DivergenceError(e.what, e.samples, divergence_message(e, batch, cfg, step + 1, epoch, b, n_batches, last)) from None
                 r['seconds'] = time.perf_counter() - t_step          # float(loss) in train_step waits for the device
                 step += 1; steps_done += 1; pos = b + 1
                 for k, v in r.items():

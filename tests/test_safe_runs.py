@@ -1,5 +1,5 @@
 """Safe runs: no code is run from a checkpoint file on any path that reads one (resume, init_from, depthpose-eval)."""
-import builtins, subprocess, sys
+import builtins, re, subprocess, sys
 from pathlib import Path
 import pytest, torch
 from depthpose_nb import checkpoint, training
@@ -151,3 +151,68 @@ def test_checkpoint_writes_are_atomic(tmp_path, monkeypatch):
         monkeypatch.setattr(torch, 'save', real_save)
         assert path.read_bytes() == good
         checkpoint.read_checkpoint(path)
+
+
+def _poison_from(net, call, kind):
+    """A forward hook on `net`: from its `call`-th call in training (grad-enabled) on, its output is NaN (`kind='output'`)
+    or the gradient flowing back into its output is NaN (`kind='grad'`), as a diverged network or a bad batch gives."""
+    calls = [0]
+    def hook(module, inputs, out):
+        if not torch.is_grad_enabled(): return out
+        calls[0] += 1
+        if calls[0] < call: return out
+        if kind == 'output': return out * float('nan')
+        out[0].register_hook(lambda g: g * float('nan')); return out
+    net.register_forward_hook(hook)
+
+
+def _finite_weights(state):
+    return all(torch.isfinite(v).all() for n in ('depth_net', 'pose_net') for v in state[n].values() if v.is_floating_point())
+
+
+@pytest.mark.parametrize('net,kind,culprit', [('pose', 'output', r'non-finite poses T_\{t->s\}'),
+                                              ('depth', 'grad', r'non-finite gradient of the depth network')])
+def test_divergence_stops_the_run_and_keeps_the_good_checkpoint(tmp_path, tmp_path_factory, monkeypatch, net, kind, culprit):
+    "a NaN pose (or gradient) at step 3 stops the run before any sampling or optimiser step, naming step, term and snippets"
+    real_build = training.build_models
+    def build(cfg, device):
+        dn, pn = real_build(cfg, device)
+        _poison_from(pn if net == 'pose' else dn, 5 if net == 'pose' else 3, kind)   # pose: 2 calls a step, depth: 1
+        return dn, pn
+    monkeypatch.setattr(training, 'build_models', build)
+    out = tmp_path / 'run'
+    cfg = training.validate({**training.asdict(smoke(tmp_path_factory, out)), 'ckpt_every_steps': 2})
+    with pytest.raises(FloatingPointError, match=culprit) as e: training.train(cfg)
+    msg = str(e.value)
+    assert 'at step 3 ' in msg and 'sequence ' in msg and 'frame ' in msg and 'last.pt (step 2)' in msg, msg
+    state = checkpoint.read_checkpoint(out / 'checkpoints' / 'last.pt')
+    assert state['step'] == 2 and _finite_weights(state)
+    monkeypatch.undo()                                                   # the cause gone, the run resumes from step 2
+    assert training.train(cfg, max_steps=1)['stopped_at'] == 3
+
+
+def test_non_finite_weights_are_never_checkpointed_nor_loaded(tmp_path):
+    cfg = training.TrainConfig()
+    dn, pn = checkpoint.build_networks(checkpoint.architecture(cfg))
+    path = tmp_path / 'last.pt'
+    checkpoint.save_checkpoint(path, cfg, dn, pn, optimizers={})
+    good = path.read_bytes()
+    with torch.no_grad(): next(pn.parameters()).view(-1)[0] = float('inf')
+    with pytest.raises(FloatingPointError, match=r'not writing .*last.pt: non-finite weights in pose_net\.'):
+        checkpoint.save_checkpoint(path, cfg, dn, pn, optimizers={})
+    assert path.read_bytes() == good                                      # the previous good file is kept
+    state = torch.load(path, weights_only=True)                           # a file damaged by other means
+    first = next(k for k, v in state['depth_net'].items() if v.is_floating_point())
+    state['depth_net'][first].view(-1)[0] = float('nan')
+    torch.save(state, path)
+    with pytest.raises(ValueError, match=rf'holds non-finite weights \(depth_net\.{re.escape(first)}'):
+        checkpoint.load_checkpoint(path, cfg, *checkpoint.build_networks(checkpoint.architecture(cfg)))
+
+
+def test_sampling_at_non_finite_coordinates_is_an_error_not_a_crash():
+    "CPU grid_sample backward with NaN coordinates and border padding can segfault: sample_image refuses them first"
+    from depthpose_nb import geometry
+    img = torch.rand(1, 3, 4, 5, requires_grad=True)
+    pix = geometry.pixel_grid(4, 5).clone(); pix[0, 0, 1, 2] = float('nan')
+    with pytest.raises(FloatingPointError, match=r'non-finite sampling coordinates .*1 of 20 pixels'):
+        geometry.sample_image(img, pix)
