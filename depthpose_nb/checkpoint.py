@@ -4,7 +4,7 @@
 
 # %% ../nbs/11_checkpoint.ipynb #68f61507
 from __future__ import annotations
-import json, os, pickle, random, re, zipfile
+import json, os, pickle, random, re, shutil, zipfile
 from dataclasses import asdict
 from pathlib import Path
 import numpy as np
@@ -16,8 +16,8 @@ from .config import TrainConfig, resolve_device
 # %% auto #0
 __all__ = ['CKPT_FORMAT', 'READABLE_FORMATS', 'OLD_CKPT_FORMATS', 'ARCHITECTURE_KEYS', 'NUMPY_ARRAY_GLOBALS',
            'check_checkpoint_format', 'architecture', 'check_architecture', 'build_networks', 'rng_state',
-           'set_rng_state', 'non_finite_weights', 'save_checkpoint', 'needs_pickle_message', 'read_checkpoint',
-           'load_checkpoint', 'convert_checkpoint', 'load_models']
+           'set_rng_state', 'non_finite_weights', 'save_checkpoint', 'checkpoint_space', 'check_checkpoint_space',
+           'needs_pickle_message', 'read_checkpoint', 'load_checkpoint', 'convert_checkpoint', 'load_models']
 
 # %% ../nbs/11_checkpoint.ipynb #d3bc5d0c
 CKPT_FORMAT = 'depthpose_nb/3'   # 3: only tensors and plain values (loads with weights_only=True); 2: the pose net is given
@@ -111,8 +111,40 @@ def save_checkpoint(path, cfg: TrainConfig, depth_net, pose_net, optimizers: dic
                      schedulers={k: s.state_dict() for k, s in (schedulers or {}).items()},
                      batch_in_epoch=batch_in_epoch, history=list(history), rng=rng_state(generator))
     tmp = path.with_name(f'{path.name}.tmp{os.getpid()}')       # per process: two writers never share one
-    torch.save(state, tmp); os.replace(tmp, path)
+    try: torch.save(state, tmp)
+    except BaseException as e:
+        tmp.unlink(missing_ok=True)
+        if not isinstance(e, (RuntimeError, OSError)): raise
+        raise OSError(f"could not write checkpoint {path} ({type(e).__name__}: {str(e)[:200]}); {_mb(_free_bytes(path.parent))} "
+                      f"free on its disk; the previous {path.name} is kept (if there was one). Free some space, then run "
+                      "again with the same out_dir to resume") from None
+    os.replace(tmp, path)
     return path
+
+def _mb(n): return f"{n / 1e6:.1f} MB"
+
+def _free_bytes(folder) -> int:
+    "Helper: free bytes on the file system of `folder` (or of its first existing parent)."
+    p = Path(folder).absolute()
+    while not p.exists(): p = p.parent
+    return shutil.disk_usage(p).free
+
+def checkpoint_space(arch: dict, epoch_files: int) -> int:
+    """Bytes a run of architecture `arch` needs free for its checkpoints: a new `last.pt` (the weights and Adam's two
+    moments, about 3x the weights, written beside the old one before the rename) and `epoch_files` epoch files (the
+    weights), plus 5 %. The networks are built on the meta device: no memory, no draw from the RNG."""
+    with torch.device('meta'): dn, pn = build_networks(arch)
+    weights = sum(t.numel() * t.element_size() for net in (dn, pn) for t in net.state_dict().values())
+    return int(weights * (3 + epoch_files) * 1.05)
+
+def check_checkpoint_space(folder, arch: dict, epoch_files: int) -> int:
+    """Raise OSError unless the disk of `folder` has `checkpoint_space(arch, epoch_files)` bytes free (a full disk found
+    before training, not as torch's 'unexpected pos' at the first checkpoint); returns the free bytes."""
+    need, free = checkpoint_space(arch, epoch_files), _free_bytes(folder)
+    if need > free:
+        raise OSError(f"not enough disk space at {Path(folder).absolute()} for the checkpoints of this run: {_mb(need)} needed "
+                      f"(last.pt and {epoch_files} epoch files), {_mb(free)} free. Free some space or choose another out_dir")
+    return free
 
 # %% ../nbs/11_checkpoint.ipynb #684cf928
 def _pickled_format(path):

@@ -18,7 +18,7 @@ from .losses import loss_spec, compute_terms, combine, objective_names, check_fi
 from .config import (ABLATIONS, get_ablation, SCHEDULES, PRECISIONS, TrainConfig, validate, SMOKE, smoke_config,
                                  policy_of, resolve_device, data_root)   # ABLATIONS, PRECISIONS, SMOKE, smoke_config, CKPT_FORMAT: used as training.*
 from .checkpoint import (CKPT_FORMAT, architecture, build_networks, set_rng_state, save_checkpoint,
-                                     load_checkpoint, read_checkpoint)
+                                     load_checkpoint, read_checkpoint, check_checkpoint_space)
 
 # %% auto #0
 __all__ = ['ODOM_TRAIN', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'networks_to_train', 'step_plan', 'non_finite_gradients',
@@ -364,6 +364,8 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
     check_resume(cfg, last)
     if cfg.init_from and not (cfg.resume and last.exists()):
         read_checkpoint(cfg.init_from)                         # a missing or bad init_from fails now, not after the data
+    if not cfg.dry_run:                                          # room for the checkpoints still to be written
+        check_checkpoint_space(out, architecture(cfg), max(cfg.epochs - len(list(out.glob('checkpoints/epoch_*.pt'))), 0))
     out.mkdir(parents=True, exist_ok=True)
     with run_lock(out):                                          # one run at a time in a folder
         return _train(cfg, device, out, max_steps)

@@ -216,3 +216,30 @@ def test_sampling_at_non_finite_coordinates_is_an_error_not_a_crash():
     pix = geometry.pixel_grid(4, 5).clone(); pix[0, 0, 1, 2] = float('nan')
     with pytest.raises(FloatingPointError, match=r'non-finite sampling coordinates .*1 of 20 pixels'):
         geometry.sample_image(img, pix)
+
+
+def test_a_full_disk_is_found_before_training(tmp_path, tmp_path_factory, monkeypatch):
+    "not enough free space for the run's checkpoints fails before any work, saying how much is needed and where"
+    import shutil
+    real = shutil.disk_usage
+    monkeypatch.setattr(shutil, 'disk_usage', lambda p: real(p)._replace(free=50_000_000))
+    out = tmp_path / 'run'
+    with pytest.raises(OSError, match=r'not enough disk space at .* for the checkpoints of this run: .* needed .* 50.0 MB free'):
+        training.train(smoke(tmp_path_factory, out))
+    assert not out.exists()
+
+
+def test_a_checkpoint_write_that_fails_says_why_and_keeps_the_previous_file(tmp_path, monkeypatch):
+    "a disk that fills during torch.save (torch's 'unexpected pos') is an OSError naming the file; no temp file is left"
+    cfg = training.TrainConfig()
+    dn, pn = checkpoint.build_networks(checkpoint.architecture(cfg))
+    path = tmp_path / 'last.pt'
+    checkpoint.save_checkpoint(path, cfg, dn, pn, optimizers={})
+    good = path.read_bytes()
+    def full(obj, f, *a, **k):
+        Path(f).write_bytes(b'PK\x03\x04 partial')
+        raise RuntimeError('[enforce fail at inline_container.cc:626] . unexpected pos 1536 vs 1430')
+    monkeypatch.setattr(torch, 'save', full)
+    with pytest.raises(OSError, match=r'could not write checkpoint .*last.pt .*unexpected pos.* free on its disk; the previous last.pt is kept'):
+        checkpoint.save_checkpoint(path, cfg, dn, pn, optimizers={})
+    assert path.read_bytes() == good and sorted(p.name for p in tmp_path.iterdir()) == ['last.pt']
