@@ -21,7 +21,9 @@ def main(argv=None):
     p.add_argument('--archive', type=Path, action='append', default=[], help='a downloaded Cityscapes zip (repeatable)')
     p.add_argument('--dry-run', action='store_true', help='print the plan (archives, sizes, disk, state) and exit')
     p.add_argument('--keep-archives', action='store_true', help='kept anyway: the archives are the user\'s own files')
+    download.add_source_arguments(p, downloads=False)
     args = p.parse_args(argv)
+    opts = download.source_options(args)
     given = {a.name: a for a in args.archive}
     if args.dry_run:
         print('Cityscapes preparation plan (dry run: nothing is extracted or written)\n')
@@ -50,6 +52,7 @@ def main(argv=None):
     for a in args.archive:
         if not a.is_file(): raise SystemExit(f'archive not found: {a}')
         if download.archive_state(a, args.out) == 'extracted': print(f'{a.name}: already extracted'); continue
+        download.check_archive_digest(a, args.out / download.SHA256_MANIFEST, opts['known_sha256'], quarantine=False)
         print(f'{a.name}: verifying'); download.verify_archive(a)
         download.check_disk_space(args.out, download.archive_members_size(a))
         print(f'{a.name}: extracting'); download.extract_archive(a, args.out)
@@ -60,4 +63,5 @@ def main(argv=None):
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    try: sys.exit(main())
+    except (download.DownloadError, ValueError) as e: sys.exit(f'error: {e}')

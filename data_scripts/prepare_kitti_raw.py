@@ -9,7 +9,9 @@ Layout written under --out:
   OUT/splits/{eigen,eigen_zhou,eigen_benchmark}/*_files.txt, OUT/splits/eigen/gt_depths.npz
 
 Idempotent and resumable: an interrupted download resumes from its .part file (HTTP Range), extracted archives are
-marked in OUT/kitti_raw/.extracted/ and skipped, the GT export resumes frame by frame. --dry-run prints the plan from
+marked in OUT/kitti_raw/.extracted/ and skipped, the GT export resumes frame by frame. Each archive's SHA-256 is
+checked against --sha256 FILE when given, else recorded at its first download in OUT/archives/SHA256SUMS (trusted on
+first use, said so) and checked on every later use; URLs must be https (a plain-http --mirror needs --allow-http). --dry-run prints the plan from
 the built-in archive list without touching the network; a real run fetches the public list first and reports any
 difference from the built-in copy.
 
@@ -34,14 +36,13 @@ def parse_args(argv=None):
     p.add_argument('--keep-archives', action='store_true', help='keep the zips after extraction (doubles the disk need)')
     p.add_argument('--no-gt', action='store_true', help='skip the ground-truth export')
     p.add_argument('--offline-list', action='store_true', help='use the built-in archive list instead of fetching it')
-    p.add_argument('--mirror', default=None,
-                   help=f'base URL replacing {download.KITTI_S3} (a mirror of the KITTI archives, same paths)')
     p.add_argument('--splits-url', default=None,
                    help=f"base URL replacing {download.MONODEPTH2_RAW}splits/ for the split lists")
     p.add_argument('--no-splits', action='store_true', help='do not fetch the split lists (implies --no-gt)')
     p.add_argument('--drives', nargs='*', default=None,
                    help='only these drives/dates (substring match on the URL, e.g. 2011_09_26_drive_0002); calib zips '
                         'of their dates are always included')
+    download.add_source_arguments(p, mirror_of=download.KITTI_S3)
     return p.parse_args(argv)
 
 
@@ -58,8 +59,7 @@ def split_plan(args):
 
 
 def mirror(args, urls):
-    return [args.mirror.rstrip('/') + '/' + u[len(download.KITTI_S3):] if args.mirror and u.startswith(download.KITTI_S3) else u
-            for u in urls]
+    return [download.mirrored(u, download.KITTI_S3, args.mirror) for u in urls]
 
 
 def print_plan(args, urls):
@@ -118,13 +118,15 @@ def fetch_list(args):
 def main(argv=None):
     args = parse_args(argv)
     if args.no_splits: args.no_gt = True
+    opts = download.source_options(args)                   # a bad --mirror / --sha256 fails before anything is written
+    if args.splits_url: download.check_source_url(args.splits_url, args.allow_http)
     urls = mirror(args, select(download.kitti_raw_archive_urls(), args.drives))
     if args.dry_run: print_plan(args, urls); return 0
     root, arch = args.out / 'kitti_raw', args.out / 'archives'
     urls = mirror(args, select(fetch_list(args), args.drives))
     for i, u in enumerate(urls, 1):
         print(f'[{i}/{len(urls)}]', end=' ')
-        download.prepare_archive(u, arch, root, keep_archive=args.keep_archives, progress=True)
+        download.prepare_archive(u, arch, root, keep_archive=args.keep_archives, progress=True, **opts)
         if args.jpeg and 'drive' in u:
             name = u.split('/')[-1][:-len('.zip')]
             n = download.convert_images_to_jpeg(root / name[:10] / name, quality=args.jpeg_quality)
@@ -143,7 +145,7 @@ def main(argv=None):
     if args.annotated:
         u = mirror(args, [download.KITTI_DEPTH_ANNOTATED[0]])[0]
         ann = args.out / 'data_depth_annotated'
-        download.prepare_archive(u, arch, ann, keep_archive=args.keep_archives, progress=True)
+        download.prepare_archive(u, arch, ann, keep_archive=args.keep_archives, progress=True, **opts)
         bench = args.out / 'splits' / 'eigen_benchmark'
         if not args.no_gt and not args.drives:
             kitti.export_gt_depths(root, bench / 'test_files.txt', bench / 'gt_depths.npz', annotated=True, annotated_root=ann)
@@ -152,4 +154,5 @@ def main(argv=None):
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    try: sys.exit(main())
+    except (download.DownloadError, ValueError) as e: sys.exit(f'error: {e}')

@@ -4,17 +4,18 @@
 
 # %% ../nbs/17_download.ipynb #31d9468e
 from __future__ import annotations
-import hashlib, http.client, os, re, shutil, tarfile, time, urllib.error, urllib.request, zipfile, zlib
+import hashlib, http.client, os, re, shutil, tarfile, time, urllib.error, urllib.parse, urllib.request, zipfile, zlib
 from pathlib import Path
 import cv2
 
 # %% auto #0
 __all__ = ['KITTI_S3', 'MONODEPTH2_RAW', 'KITTI_ARCHIVE_LIST_URL', 'MONODEPTH2_SPLITS', 'KITTI_RAW_DRIVES',
-           'KITTI_RAW_APPROX_BYTES', 'KITTI_DEPTH_ANNOTATED', 'KITTI_ODOMETRY_ARCHIVES', 'MAKE3D_ARCHIVES',
-           'CITYSCAPES_ARCHIVES', 'kitti_raw_archive_urls', 'parse_url_list', 'format_bytes', 'DownloadError',
-           'remote_size', 'download_file', 'check_disk_space', 'archive_members_size', 'verify_archive',
+           'KITTI_RAW_APPROX_BYTES', 'KITTI_DEPTH_ANNOTATED', 'KITTI_ODOMETRY_ARCHIVES', 'MAKE3D_BASE',
+           'MAKE3D_ARCHIVES', 'CITYSCAPES_ARCHIVES', 'SHA256_MANIFEST', 'kitti_raw_archive_urls', 'parse_url_list',
+           'format_bytes', 'DownloadError', 'remote_size', 'download_file', 'read_sha256_file', 'record_sha256',
+           'check_archive_digest', 'check_source_url', 'check_disk_space', 'archive_members_size', 'verify_archive',
            'extract_archive', 'archive_state', 'prepare_archive', 'png_to_jpeg', 'convert_images_to_jpeg',
-           'jpeg_sampling_factors']
+           'jpeg_sampling_factors', 'add_source_arguments', 'source_options', 'mirrored']
 
 # %% ../nbs/17_download.ipynb #b2855cd5
 KITTI_S3 = 'https://s3.eu-central-1.amazonaws.com/avg-kitti/'
@@ -31,8 +32,8 @@ KITTI_RAW_APPROX_BYTES = 175e9          # monodepth2's README: "about 175GB" for
 KITTI_DEPTH_ANNOTATED = (KITTI_S3 + 'data_depth_annotated.zip', 14e9)
 KITTI_ODOMETRY_ARCHIVES = [(KITTI_S3 + 'data_odometry_color.zip', 65e9), (KITTI_S3 + 'data_odometry_calib.zip', 1e6),
                            (KITTI_S3 + 'data_odometry_poses.zip', 4e6)]
-MAKE3D_ARCHIVES = [('http://www.cs.cornell.edu/~asaxena/learningdepth/Test134.tar.gz', 190e6),
-                   ('http://www.cs.cornell.edu/~asaxena/learningdepth/Test134Depth.tar.gz', 22e6)]
+MAKE3D_BASE = 'https://www.cs.cornell.edu/~asaxena/learningdepth/'     # the https address of the host the page links over http
+MAKE3D_ARCHIVES = [(MAKE3D_BASE + 'Test134.tar.gz', 190e6), (MAKE3D_BASE + 'Test134Depth.tar.gz', 22e6)]
 CITYSCAPES_ARCHIVES = {'leftImg8bit_sequence_trainvaltest.zip': 324e9, 'camera_trainvaltest.zip': 2e6}
 
 def kitti_raw_archive_urls() -> list:
@@ -143,6 +144,65 @@ def download_file(url, dest, expected_size=None, sha256=None, require_size=True,
     os.replace(part, dest)
     return dest
 
+# %% ../nbs/17_download.ipynb #20950231
+SHA256_MANIFEST = 'SHA256SUMS'
+_SHA_LINE = re.compile(r'^([0-9a-fA-F]{64}) [ *](.+)$')
+
+def read_sha256_file(path) -> dict:
+    """{archive file name: hex digest} from a file in `sha256sum`'s format (`HEX  NAME` or `HEX *NAME` per line; blank lines
+    and '#' comments are skipped; a NAME with folders counts by its file name). A malformed line is a ValueError naming
+    file and line."""
+    out = {}
+    for i, line in enumerate(Path(path).read_text().splitlines(), 1):
+        if not line.strip() or line.lstrip().startswith('#'): continue
+        m = _SHA_LINE.match(line.strip())
+        if not m: raise ValueError(f"{path}:{i}: expected 'SHA256  NAME' (the format sha256sum writes), got {line[:80]!r}")
+        out[Path(m.group(2)).name] = m.group(1).lower()
+    return out
+
+def record_sha256(manifest, name: str, digest: str) -> None:
+    "Helper: add `name`'s digest to the manifest file (atomically: the manifest is never left half written)."
+    manifest = Path(manifest); manifest.parent.mkdir(parents=True, exist_ok=True)
+    sums = read_sha256_file(manifest) if manifest.exists() else {}
+    sums[name] = digest
+    tmp = manifest.with_name(f'{manifest.name}.tmp{os.getpid()}')
+    tmp.write_text(''.join(f'{d}  {n}\n' for n, d in sorted(sums.items()))); os.replace(tmp, manifest)
+
+def check_archive_digest(archive, manifest, known: dict | None = None, log=print, quarantine: bool = True) -> str:
+    """The SHA-256 of `archive` against the known digests `known` ({name: hex}, e.g. from `read_sha256_file`) and the
+    `manifest` of earlier downloads: a mismatch with either is a DownloadError (the file is moved to NAME.bad when
+    `quarantine`, left as it is otherwise: for the user's own files); a name
+    in neither is recorded in the manifest (trusted on first use, logged with its digest). Returns the digest."""
+    archive = Path(archive); name = archive.name
+    digest = _sha256(archive)
+    recorded = read_sha256_file(manifest).get(name) if Path(manifest).exists() else None
+    want = (known or {}).get(name)
+    def refuse(why):
+        bad = archive.with_name(name + '.bad')
+        if quarantine: os.replace(archive, bad)
+        raise DownloadError(f"{name}: SHA-256 {digest} {why}. " + (f"It was moved to {bad}; " if quarantine else '')
+                            + "nothing of it was extracted")
+    if want and digest != want: refuse(f"does not match the known digest {want} (--sha256)")
+    if recorded and digest != recorded:
+        refuse(f"differs from the one recorded at its first download ({recorded}, in {manifest}): the archive was "
+               f"substituted, or its server changed it. If you trust the new file, delete its line from {manifest}")
+    if want: log(f"{name}: SHA-256 matches the known digest")
+    elif recorded: log(f"{name}: SHA-256 matches the one recorded at its first download")
+    else: log(f"{name}: SHA-256 {digest} recorded in {manifest} (trusted on first use: no known digest was given; compare "
+              "it with a published one, or pass --sha256 FILE with known digests)")
+    if not recorded: record_sha256(manifest, name, digest)
+    return digest
+
+def check_source_url(url: str, allow_http: bool = False) -> str:
+    """Helper: `url` when it is an https URL with a host (or http with `allow_http`); a DownloadError otherwise."""
+    u = urllib.parse.urlsplit(url)
+    if u.scheme not in ('https', 'http') or not u.hostname:
+        raise DownloadError(f"{url!r} is not a download URL: expected https://HOST/PATH")
+    if u.scheme == 'http' and not allow_http:
+        raise DownloadError(f"{url}: plain http, which anyone on the network path can alter. Use the host's https address, or "
+                            "allow it with --allow-http (allow_http=True), best with known digests (--sha256 FILE)")
+    return url
+
 # %% ../nbs/17_download.ipynb #f55e83f2
 def check_disk_space(path, needed_bytes, margin=0.05) -> int:
     """helper: raise OSError unless the file system of `path` (or its first existing parent) has `needed_bytes`
@@ -206,10 +266,12 @@ def archive_state(archive_path, dest) -> str:
     return 'missing'
 
 def prepare_archive(url, archives_dir, dest, expected_size=None, estimate_extracted=None, keep_archive=False,
-                    log=print, **dl_kw) -> Path:
+                    log=print, known_sha256: dict | None = None, allow_http: bool = False, **dl_kw) -> Path:
     """helper: the idempotent pipeline of one archive: skip if extracted; else disk check, `download_file`,
-    `verify_archive`, disk check for the exact uncompressed size, `extract_archive`, delete the archive unless
-    `keep_archive`. Returns `dest`."""
+    `check_archive_digest` (against `known_sha256` and `archives_dir/SHA256SUMS`), `verify_archive`, disk check for the
+    exact uncompressed size, `extract_archive`, delete the archive unless `keep_archive`. `url` must be https unless
+    `allow_http` (`check_source_url`). Returns `dest`."""
+    check_source_url(url, allow_http)
     name = url.rstrip('/').split('/')[-1]; archive = Path(archives_dir) / name
     if _marker(dest, archive).exists(): log(f'{name}: already extracted'); return Path(dest)
     if not archive.exists():
@@ -218,6 +280,7 @@ def prepare_archive(url, archives_dir, dest, expected_size=None, estimate_extrac
         if size is not None: check_disk_space(archives_dir, size - have + (estimate_extracted or size))
         log(f'{name}: downloading {format_bytes(size)}' + (f' (resuming at {format_bytes(have)})' if have else ''))
         download_file(url, archive, expected_size=size, **dl_kw)
+    check_archive_digest(archive, Path(archives_dir) / SHA256_MANIFEST, known_sha256, log)
     log(f'{name}: verifying'); verify_archive(archive)
     check_disk_space(dest, archive_members_size(archive))
     log(f'{name}: extracting'); extract_archive(archive, dest)
@@ -257,3 +320,27 @@ def jpeg_sampling_factors(path) -> list:
             return [(b[i + 10 + 3 * k], (b[i + 11 + 3 * k] >> 4, b[i + 11 + 3 * k] & 15)) for k in range(n)]
         i += 2 + seg
     raise ValueError(f"{path}: no SOF marker")
+
+# %% ../nbs/17_download.ipynb #4f4ff8f0
+def add_source_arguments(p, mirror_of: str | None = None, downloads: bool = True):
+    """Helper: the data scripts' options for where archives come from and how they are checked: `--sha256 FILE`, and for
+    scripts that download, `--allow-http` and (when `mirror_of` is a base URL) `--mirror`."""
+    if mirror_of:
+        p.add_argument('--mirror', default=None, help=f'base URL replacing {mirror_of} (a mirror with the same paths; '
+                                                      'https, or http with --allow-http)')
+    p.add_argument('--sha256', type=Path, default=None, metavar='FILE',
+                   help='known SHA-256 digests, in the format sha256sum writes; an archive that differs is refused. Without '
+                        'it each archive\'s digest is recorded at first use in SHA256SUMS beside the data (trusted on first '
+                        'use) and checked on every later use')
+    if downloads: p.add_argument('--allow-http', action='store_true', help='allow plain-http URLs (best with --sha256)')
+
+def source_options(args) -> dict:
+    """Helper: the `prepare_archive` keywords of the parsed arguments of `add_source_arguments`; a bad `--mirror` or
+    `--sha256` file fails here, before anything is written."""
+    allow = getattr(args, 'allow_http', False)
+    if getattr(args, 'mirror', None): check_source_url(args.mirror, allow)
+    return dict(known_sha256=read_sha256_file(args.sha256) if args.sha256 else None, allow_http=allow)
+
+def mirrored(url: str, base: str, mirror: str | None) -> str:
+    "Helper: `url` with its prefix `base` replaced by `mirror` (unchanged without a mirror or when it does not start so)."
+    return mirror.rstrip('/') + '/' + url[len(base):] if mirror and url.startswith(base) else url

@@ -179,8 +179,15 @@ def test_prepare_kitti_raw_end_to_end(server, raw, tmp_path):
     out = tmp_path / 'prep'
     cmd = [sys.executable, str(ROOT / 'data_scripts' / 'prepare_kitti_raw.py'), '--out', str(out), '--offline-list',
            '--drives', f'{DATE}_drive_0002', '--no-splits', '--jpeg', '--mirror', base]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)              # a plain-http mirror needs consent
+    assert r.returncode != 0 and 'plain http' in r.stderr and '--allow-http' in r.stderr, r.stdout + r.stderr
+    assert not (out / 'kitti_raw').exists()
+    cmd.append('--allow-http')
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
+    assert r.stdout.count('trusted on first use') == 2, r.stdout
+    sums = download.read_sha256_file(out / 'archives' / 'SHA256SUMS')             # the digests of the first download
+    assert sums == {n.split('/')[-1]: hashlib.sha256(d).hexdigest() for n, d in srv.files.items()}
     drive = out / 'kitti_raw' / DATE / f'{DATE}_drive_0002_sync'
     assert len(list(drive.glob('image_02/data/*.jpg'))) == 4 and not list(drive.glob('image_0*/data/*.png'))
     assert kitti.read_velodyne_bin(drive / 'velodyne_points' / 'data' / '0000000000.bin').shape[1] == 4
@@ -199,3 +206,56 @@ def test_dry_run_needs_no_network(script, tmp_path):
                                                                         'https_proxy': 'http://0.0.0.0:9'})
     assert r.returncode == 0, r.stdout + r.stderr
     assert 'plan' in r.stdout and not (tmp_path / 'o').exists()
+
+
+def _zip(members: dict) -> bytes:
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, 'w') as z:
+        for n, d in members.items(): z.writestr(n, d)
+    return buf.getvalue()
+
+
+def test_archives_are_checked_by_sha256(server, tmp_path):
+    "first download: digest recorded (trusted on first use, said so); later: a substituted archive of the same size is refused"
+    srv, base = server
+    good = _zip({'calib.txt': b'P0: 1 2 3\n'})
+    evil = _zip({'calib.txt': b'P0: 6 6 6\n'})
+    assert len(good) == len(evil) and good != evil
+    srv.files['/a.zip'] = good
+    arch, dest, logs = tmp_path / 'archives', tmp_path / 'data', []
+    download.prepare_archive(base + '/a.zip', arch, dest, allow_http=True, log=logs.append)
+    assert any('trusted on first use' in l for l in logs), logs
+    assert download.read_sha256_file(arch / 'SHA256SUMS') == {'a.zip': hashlib.sha256(good).hexdigest()}
+    (dest / '.extracted' / 'a.zip.done').unlink(); (dest / 'calib.txt').unlink()     # the data is fetched again later
+    srv.files['/a.zip'] = evil
+    with pytest.raises(download.DownloadError, match='differs from the one recorded at its first download'):
+        download.prepare_archive(base + '/a.zip', arch, dest, allow_http=True, log=logs.append)
+    assert not (dest / 'calib.txt').exists() and (arch / 'a.zip.bad').exists()
+    # known digests (sha256sum format, as --sha256 FILE): a mismatch is refused, a match is said so
+    (arch / 'a.zip.bad').unlink()
+    known = tmp_path / 'known.sha256'
+    known.write_text(f"{hashlib.sha256(good).hexdigest()}  a.zip\n")
+    with pytest.raises(download.DownloadError, match='does not match the known digest'):
+        download.prepare_archive(base + '/a.zip', tmp_path / 'arch2', tmp_path / 'd2', allow_http=True,
+                                 known_sha256=download.read_sha256_file(known), log=logs.append)
+    srv.files['/a.zip'] = good
+    download.prepare_archive(base + '/a.zip', tmp_path / 'arch2', tmp_path / 'd2', allow_http=True,
+                             known_sha256=download.read_sha256_file(known), log=logs.append)
+    assert any(l.startswith('a.zip: SHA-256 matches the known digest') for l in logs), logs
+    known.write_text('not a digest line\n')
+    with pytest.raises(ValueError, match=r'known.sha256:1: expected'): download.read_sha256_file(known)
+
+
+def test_download_sources_are_https(tmp_path):
+    urls = ([u for u, _ in download.MAKE3D_ARCHIVES + download.KITTI_ODOMETRY_ARCHIVES] + download.kitti_raw_archive_urls()
+            + [download.KITTI_DEPTH_ANNOTATED[0], download.KITTI_ARCHIVE_LIST_URL])
+    assert all(u.startswith('https://') for u in urls), [u for u in urls if not u.startswith('https://')]
+    with pytest.raises(download.DownloadError, match=r'plain http.*--allow-http'):
+        download.check_source_url('http://example.org/x.zip')
+    assert download.check_source_url('http://example.org/x.zip', allow_http=True) == 'http://example.org/x.zip'
+    for bad in ('ftp://example.org/x', 'https:///x.zip', 'example.org/x', 'file:///etc/passwd'):
+        with pytest.raises(download.DownloadError, match='not a download URL'): download.check_source_url(bad)
+    for script in ('prepare_kitti_raw.py', 'prepare_kitti_odometry.py', 'prepare_make3d.py'):
+        r = subprocess.run([sys.executable, str(ROOT / 'data_scripts' / script), '--out', str(tmp_path / 'o'),
+                            '--mirror', 'kitti.example.org/data'], capture_output=True, text=True, timeout=120)
+        assert r.returncode != 0 and 'not a download URL' in r.stderr and not (tmp_path / 'o').exists(), (script, r.stderr)
