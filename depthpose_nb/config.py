@@ -110,6 +110,7 @@ class TrainConfig:
     icp_radius: int = 2
     icp_subsample: int = 2               # ICP's pose-update iterations use every k-th target pixel; the final search uses all
     ep_kind: str = 'point_line'
+    epipolar_pairs: str = 'reprojection' # E of Eq. (11) from p_s' ('reprojection': the paper as written) or ICP's p_s'' ('icp')
     lowrank_samples: int = 2000          # pairs sampled for Eq. (12)/(13); 0 = all valid pixels
     sub_lambda: float = 0.05
     weights_loss: dict = field(default_factory=lambda: asdict(LossWeights()))
@@ -131,7 +132,8 @@ class TrainConfig:
 # %% ../nbs/10_config.ipynb #3993af51
 PRECISIONS = ('fp32', 'bf16')
 _CHOICES = dict(dataset=DATASETS, pose_net=networks.POSE_KINDS, alternate_schedule=SCHEDULES,
-                l3d_norm=('l1', 'l2'), ep_kind=('point_line', 'symmetric', 'sampson', 'algebraic'), precision=PRECISIONS)
+                l3d_norm=('l1', 'l2'), ep_kind=('point_line', 'symmetric', 'sampson', 'algebraic'), precision=PRECISIONS,
+                epipolar_pairs=('reprojection', 'icp'))
 
 def _check_type(name, value, typ):
     if typ is float and isinstance(value, int) and not isinstance(value, bool): return float(value)

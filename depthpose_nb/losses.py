@@ -26,7 +26,7 @@ def objective_terms(ab: Ablation, which: str) -> Ablation:
     return ab
 
 SPEC_SETTINGS = ('num_scales', 'min_depth', 'max_depth', 'frame_ids', 'l3d_norm', 'source_depth_grad', 'ep_kind', 'icp_iters',
-                 'icp_radius', 'icp_subsample', 'lowrank_samples', 'sub_lambda')
+                 'icp_radius', 'icp_subsample', 'lowrank_samples', 'sub_lambda', 'epipolar_pairs')
 
 @dataclass(frozen=True)
 class LossSpec:
@@ -51,12 +51,15 @@ class LossSpec:
     icp_subsample: int
     lowrank_samples: int
     sub_lambda: float
+    epipolar_pairs: str = 'reprojection'
     bf16: bool = False
 
     @property
-    def needs_source_depth(self) -> bool: return self.l3d is not None or self.ep
-    @property
     def needs_epipolar_matrix(self) -> bool: return self.lr or self.sub
+    @property
+    def needs_icp(self) -> bool: return self.ep or (self.needs_epipolar_matrix and self.epipolar_pairs == 'icp')
+    @property
+    def needs_source_depth(self) -> bool: return self.l3d is not None or self.needs_icp
 
 def loss_spec(cfg: TrainConfig, ablation: str | None = None, which: str = 'joint', automask: bool = True) -> LossSpec:
     """The `LossSpec` of one step of a run with settings `cfg`: the terms of preset `ablation` (default `cfg.ablation`) that
@@ -156,7 +159,8 @@ def compute_terms(batch: dict, depth_net, pose_net, spec: LossSpec, generator=No
     Returns a dict of 0-dim tensors: ph (Eq. 3, mean over scales), smooth (Eq. 5, sum_k L_s^k / 2^k / num_scales),
     and where `spec` has them l3d (Eq. 6), ep (Eq. 14), lr (Eq. 12), sub (Eq. 13); plus the diagnostics 'mask_frac'
     (auto-mask), `motion_depth_stats` of the scale-0 target depth and the poses, and, with ICP, 'icp_valid_frac'.
-    The scale-0 re-projection (`reprojection`) is computed once and read by the warp, L_3D and E. A NaN or inf in K, the
+    The scale-0 re-projection (`reprojection`) is computed once and read by the warp, L_3D and E; E's pairs are p_s'
+    (`spec.epipolar_pairs='reprojection'`) or ICP's p_s'' with the gradient of p_s' ('icp'). A NaN or inf in K, the
     depth, the poses or p_s' is a `DivergenceError` (`check_finite`) before any image is sampled."""
     imgs, imgs_aug = batch['images'], batch['images_aug']
     K, inv_K = batch['K'], batch['inv_K']
@@ -200,20 +204,24 @@ def compute_terms(batch: dict, depth_net, pose_net, spec: LossSpec, generator=No
         terms['l3d'] = consistency3d.structural_consistency_loss(depth_t, depth_s, Ts, K, inv_K, form=spec.l3d,
                                                                  norm=spec.l3d_norm, mask=mask0,
                                                                  reprojected=(rep['pix'], rep['z']))[0]
-    if spec.ep:
+    if spec.needs_icp:
         with torch.no_grad():
             corr = icp.icp_correspondences(flat(depth_t.detach()[:, None].expand(B, S, 1, H, W)), flat(depth_s.detach()),
                                            Tf.detach(), Kr, iKr, iters=spec.icp_iters, radius=spec.icp_radius,
                                            subsample=spec.icp_subsample)
+    if spec.ep:
         pix_icp = corr['pix_s'].reshape(B, S, 2, H, W)
         valid_icp = corr['valid'].reshape(B, S, 1, H, W) * mask0[:, None]
         terms['ep'] = epipolar.epipolar_loss(Ts, K, pix_icp, valid_icp, kind=spec.ep_kind)[0]
         terms['icp_valid_frac'] = valid_icp.mean().detach()
     if spec.needs_epipolar_matrix:
-        pix_rep = flat(rep['pix'])
+        pix_e = flat(rep['pix'])
         ok = inb0 * (flat(rep['z']) > 1e-3).float() * flat(mask0[:, None].expand(B, S, 1, H, W))
+        if spec.epipolar_pairs == 'icp':                  # the value of p_s'' (Eq. 9), the gradient of p_s' (09_epipolar, 6.)
+            pix_e = pix_e + (corr['pix_s'] - pix_e).detach()
+            ok = ok * corr['valid']
         grid = geometry.pixel_grid(H, W, device=imgs.device).expand(B * S, 2, H, W)
-        E = epipolar.epipolar_matrix(grid, pix_rep, ok, num_samples=spec.lowrank_samples or None, generator=generator)
+        E = epipolar.epipolar_matrix(grid, pix_e, ok, num_samples=spec.lowrank_samples or None, generator=generator)
         if spec.lr: terms['lr'] = epipolar.low_rank_loss(E)
         if spec.sub: terms['sub'] = epipolar.subspace_loss(E, lam=spec.sub_lambda)
     return terms

@@ -408,7 +408,7 @@ mkdir -p runs/report && .venv/bin/papermill nbs/report.ipynb runs/report/report.
 the same settings (see *Which runs are compared*) and lists the others with the reason they were left out."""
 
 DISCLAIMER = ("**These numbers are not comparable in absolute value to the paper's.** The paper trained on KITTI raw (Eigen-Zhou "
-              "split, 39,810 snippets) at 640x192 for 20 epochs and evaluated on the KITTI Eigen test split and KITTI odometry "
+              "split, 39,810 snippets) at 640x192 (20 epochs is monodepth2's schedule; the paper states no epoch count) and evaluated on the KITTI Eigen test split and KITTI odometry "
               "09/10; these runs trained on {data} at {res} for {steps} and were tested on that dataset's own test sequences. "
               "What transfers is the ordering of the Table III rows and each row's change relative to its own baseline "
               "(the Δ columns and the relative-change table), not the values.")
