@@ -1,5 +1,6 @@
 # Two entry points, each installs what it needs (see README):
 #   make train   - the main job (papermill nbs/train.ipynb) on the embedded synthetic benchmark
+#   make report  - the seeded ablation study (papermill nbs/study.ipynb) and its HTML report; SMOKE=1, STUDY=DIR
 #   make test    - nbdev_test on every notebook (one pytest case each) + the pytest suite
 VENV ?= .venv
 ABLATION ?= full
@@ -18,7 +19,14 @@ train: setup
 	mkdir -p $(RUN)
 	$(VENV)/bin/papermill nbs/train.ipynb $(RUN)/train.ipynb -p ablation $(ABLATION) -p out_dir $(RUN)
 
+STUDY ?= runs/study
+SMOKE ?= 0
+report: setup
+	mkdir -p $(STUDY)
+	$(VENV)/bin/papermill --log-output nbs/study.ipynb $(STUDY)/study.ipynb -p study_dir $(STUDY) $(if $(filter 1,$(SMOKE)),-p smoke True,)
+	@echo "report: $(STUDY)/report.html"
+
 test: setup
 	$(VENV)/bin/pytest tests -q -rA --durations=0
 
-.PHONY: setup train test
+.PHONY: setup train report test

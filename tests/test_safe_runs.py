@@ -243,3 +243,19 @@ def test_a_checkpoint_write_that_fails_says_why_and_keeps_the_previous_file(tmp_
     with pytest.raises(OSError, match=r'could not write checkpoint .*last.pt .*unexpected pos.* free on its disk; the previous last.pt is kept'):
         checkpoint.save_checkpoint(path, cfg, dn, pn, optimizers={})
     assert path.read_bytes() == good and sorted(p.name for p in tmp_path.iterdir()) == ['last.pt']
+
+
+def test_an_epoch_file_cut_short_in_training_leaves_no_truncated_file(tmp_path, tmp_path_factory, monkeypatch):
+    "a kill while train() writes epoch_NN.pt: no truncated file under that name, and the rerun writes a good one"
+    real_save = torch.save
+    def cut(obj, f, *a, **k):
+        if 'epoch_' in Path(f).name:
+            Path(f).write_bytes(b'PK\x03\x04 truncated'); raise KeyboardInterrupt
+        return real_save(obj, f, *a, **k)
+    monkeypatch.setattr(torch, 'save', cut)
+    out = tmp_path / 'run'
+    with pytest.raises(KeyboardInterrupt): training.train(smoke(tmp_path_factory, out))
+    assert not list((out / 'checkpoints').glob('epoch_*'))
+    monkeypatch.undo()
+    training.train(smoke(tmp_path_factory, out))
+    assert checkpoint.read_checkpoint(out / 'checkpoints' / 'epoch_01.pt')['epoch'] == 1
