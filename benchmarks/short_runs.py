@@ -124,8 +124,10 @@ def write_results(a, rows, keys, commands=None):
                                    threads=torch.get_num_threads(), runs=rows, takeoff=tk), indent=1))
     head = (f"Written by `{commands[0]}`" if len(commands) == 1 else
             'Written by these commands (column `cmd`):\n\n' + '\n'.join(f'{i}. `{c}`' for i, c in enumerate(commands, 1)) + '\n\nAll')
-    md = [f"{head} (torch {torch.__version__}, {torch.get_num_threads()} threads). Test sequences 09 and 10, {a.eval_frames} frames each "
-          "(mean); AbsRel after N steps: the same run evaluated after its first N steps.", '',
+    md = [f"{head} (torch {torch.__version__}; CPU threads: torch's default, the machine's cores, unless the command passes "
+          f"--threads). Test sequences 09 and 10, {a.eval_frames} frames each (mean); AbsRel after N steps: the same run "
+          "evaluated after its first N steps. `wall`: each run's own time, beside whatever else ran on the machine: not a "
+          "speed measurement (benchmarks/step_time.py measures speed).", '',
           '| run | cmd | steps | AbsRel before -> after | AbsRel after N steps | delta<1.25 | 5-frame ATE (m) | median depth (m) | wall (s) |',
           '|---|---|---|---|---|---|---|---|---|']
     md += [f"| `{r['run']}` | {r.get('cmd', 1)} | {r['steps']} | {r['before']['abs_rel']:.3f} -> {r['after']['abs_rel']:.3f} | "
