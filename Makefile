@@ -1,6 +1,7 @@
 # Two entry points, each installs what it needs (see README):
 #   make train   - the main job (papermill nbs/train.ipynb) on the embedded synthetic benchmark
 #   make report  - the seeded ablation study (papermill nbs/study.ipynb) and its HTML report; SMOKE=1, STUDY=DIR
+#   make docs    - execute every notebook and render an offline static site into _docs/ (local MathJax via npm)
 #   make test    - nbdev_test on every notebook (one pytest case each) + the pytest suite
 VENV ?= .venv
 ABLATION ?= full
@@ -26,7 +27,11 @@ report: setup
 	$(VENV)/bin/papermill --log-output nbs/study.ipynb $(STUDY)/study.ipynb -p study_dir $(STUDY) $(if $(filter 1,$(SMOKE)),-p smoke True,)
 	@echo "report: $(STUDY)/report.html"
 
+docs: setup
+	$(VENV)/bin/python docs/build_site.py --out _docs
+	@echo "site: _docs/index.html"
+
 test: setup
 	$(VENV)/bin/pytest tests -q -rA --durations=0
 
-.PHONY: setup train report test
+.PHONY: setup train report docs test

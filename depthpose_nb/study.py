@@ -111,11 +111,12 @@ def run_record(out_dir, row: str, seed: int, takeoff: float = 0.75) -> dict:
     hist = [h for h in m['history'] if 'test' in h]
     final = dict(m['final']['mean'])
     final['scale_cv'] = final['ratio_std'] / final['ratio_mean'] if final.get('ratio_mean') else None
-    cfg = validate({k: v for k, v in m['config'].items()})
+    try: updates = updates_per_network(validate(m['config']))
+    except (ValueError, TypeError): updates = None           # a run of an older version with settings this one lacks
     untrained = hist[0]['test']['mean']['abs_rel'] if hist and hist[0].get('step') == 0 else None
     rec.update(status='ok', metrics={k: final.get(k) for k, _, _ in STUDY_METRICS}, untrained_abs_rel=untrained,
                took_off=untrained is not None and final['abs_rel'] < takeoff * untrained,
-               curve=[(h['step'], h['test']['mean']['abs_rel']) for h in hist], updates=updates_per_network(cfg),
+               curve=[(h['step'], h['test']['mean']['abs_rel']) for h in hist], updates=updates,
                steps=hist[-1]['step'] if hist else None, seconds=sum(h.get('seconds', 0.) for h in m['history']))
     return rec
 

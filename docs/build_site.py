@@ -1,0 +1,103 @@
+#!/usr/bin/env python
+"""`make docs`: execute every notebook and render a static site into `_docs/` that reads offline.
+
+Each notebook of `nbs/` is executed (as `nbdev_test` does: `IN_TEST=1`, so the job notebooks take their smoke path) and
+converted to HTML with nbconvert; figures are embedded in the page, and equations are typeset by a local copy of MathJax 3
+(fetched once from the npm registry with `npm pack`, into `_docs/mathjax/`), so no page loads anything from the network.
+`_docs/index.html` links the notebooks in reading order, the README, and the study report when one exists.
+Quarto (`_quarto.yml`) renders the same notebooks where it is installed; this path does not need it.
+"""
+import argparse, html, json, os, re, shutil, subprocess, sys, tarfile, tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MATHJAX = 'mathjax@3.2.2'
+MATHJAX_CONFIG = ("<script>window.MathJax = {tex: {inlineMath: [['$', '$'], ['\\\\(', '\\\\)']], "
+                  "displayMath: [['$$', '$$'], ['\\\\[', '\\\\]']], processEscapes: true}};</script>")
+NETWORK = re.compile(r'''<(?:script|link|img|iframe|source)\b[^>]*\b(?:src|href)\s*=\s*["'](?:https?:)?//''', re.I)   # loads, not links
+
+
+def fetch_mathjax(out: Path) -> Path:
+    "MathJax's es5 bundle (tex-mml-chtml.js and its fonts) under out/mathjax, from `npm pack` (once)."
+    dest = out / 'mathjax'
+    if (dest / 'tex-mml-chtml.js').exists(): return dest
+    with tempfile.TemporaryDirectory() as d:
+        r = subprocess.run(['npm', 'pack', MATHJAX, '--pack-destination', d], capture_output=True, text=True)
+        if r.returncode != 0: raise SystemExit(f"npm pack {MATHJAX} failed (npm and its registry are needed once): {r.stderr[-500:]}")
+        with tarfile.open(next(Path(d).glob('*.tgz'))) as t: t.extractall(d, filter='data')
+        shutil.copytree(Path(d) / 'package' / 'es5', dest)
+    return dest
+
+
+def notebooks() -> list:
+    "The notebooks in reading order: index, the numbered modules, then the jobs."
+    nbs = sorted((ROOT / 'nbs').glob('*.ipynb'))
+    numbered = [p for p in nbs if p.name[:2].isdigit()]
+    jobs = [p for p in nbs if not p.name[:2].isdigit() and p.stem != 'index']
+    return [ROOT / 'nbs' / 'index.ipynb'] + numbered + jobs
+
+
+def title(nb: Path) -> str:
+    "The first markdown heading of a notebook."
+    for c in json.loads(nb.read_text())['cells']:
+        if c['cell_type'] == 'markdown':
+            m = re.search(r'^#\s+(.+)$', ''.join(c['source']), re.M)
+            if m: return m.group(1).strip()
+    return nb.stem
+
+
+def render(nb: Path, out: Path, timeout: int) -> Path:
+    "Execute `nb` in nbs/ and write out/NAME.html with embedded figures and the local MathJax."
+    env = {**os.environ, 'IN_TEST': '1'}
+    cmd = [str(Path(sys.executable).parent / 'jupyter'), 'nbconvert', '--to', 'html', '--execute', str(nb), '--output-dir', str(out),
+           f'--ExecutePreprocessor.timeout={timeout}', '--ExecutePreprocessor.cwd=' + str(nb.parent), '--embed-images',
+           '--HTMLExporter.mathjax_url=mathjax/tex-mml-chtml.js', '--HTMLExporter.require_js_url=',
+           '--HTMLExporter.widget_renderer_url=']
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    if r.returncode != 0: raise SystemExit(f"{nb.name} failed to execute:\n{r.stderr[-3000:]}")
+    page = out / f'{nb.stem}.html'
+    text = page.read_text()
+    text = re.sub(r'<script[^>]*src="(?:(?:https?:)?//[^"]*)?"[^>]*>\s*</script>', '', text)   # CDN or empty script tags
+    # MathJax 3 ignores the template's MathJax-2 configuration: set the notebook delimiters ($...$ inline) before it loads
+    text = text.replace('<script src="mathjax/tex-mml-chtml.js"', MATHJAX_CONFIG + '<script src="mathjax/tex-mml-chtml.js"', 1)
+    page.write_text(text)
+    bad = NETWORK.findall(text)
+    if bad: raise SystemExit(f"{page} still loads from the network: {bad[:3]}")
+    return page
+
+
+def index_page(out: Path, pages: list, readme_html: str, study: Path | None) -> Path:
+    items = ''.join(f'<li><a href="{p.name}">{html.escape(t)}</a> <code>{html.escape(p.stem)}</code></li>' for p, t in pages)
+    study_link = f'<p><a href="{study.relative_to(out)}">The study report</a></p>' if study else ''
+    page = out / 'index.html'
+    page.write_text(f"""<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>depthpose_nb</title>
+<style>body{{font-family:system-ui,sans-serif;max-width:960px;margin:2em auto;padding:0 1em;line-height:1.45}}
+code,pre{{background:#f6f6f6}}pre{{padding:.6em;overflow-x:auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:3px 6px}}</style>
+</head><body><h1>depthpose_nb: the notebooks</h1><p>In reading order, executed (the job notebooks in their smoke mode).</p>
+<ol>{items}</ol>{study_link}<hr><h1>README</h1>{readme_html}</body></html>""")
+    return page
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument('--out', type=Path, default=ROOT / '_docs')
+    p.add_argument('--only', nargs='*', default=None, help='notebook stems to render (default: all)')
+    p.add_argument('--timeout', type=int, default=1800, help='seconds per cell')
+    a = p.parse_args(argv)
+    a.out.mkdir(parents=True, exist_ok=True)
+    fetch_mathjax(a.out)
+    chosen = [nb for nb in notebooks() if a.only is None or nb.stem in a.only]
+    pages = []
+    for i, nb in enumerate(chosen, 1):
+        print(f'[{i}/{len(chosen)}] {nb.name}', flush=True)
+        pages.append((render(nb, a.out, a.timeout), title(nb)))
+    import mistune
+    study = next((s for s in (ROOT / 'docs' / 'study' / 'report.html', ROOT / 'runs' / 'study' / 'report.html') if s.exists()), None)
+    if study:
+        shutil.copy(study, a.out / 'study_report.html'); study = a.out / 'study_report.html'
+    print('wrote', index_page(a.out, pages, mistune.html((ROOT / 'README.md').read_text()), study))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
