@@ -46,16 +46,47 @@ def title(nb: Path) -> str:
     return nb.stem
 
 
+def skip_flags() -> set:
+    "The cell flags `nbdev_test` skips (settings.ini `tst_flags`, e.g. `cuda`), less `cuda` when torch sees a GPU."
+    m = re.search(r'^tst_flags\s*=\s*(.*)$', (ROOT / 'settings.ini').read_text(), re.M)
+    flags = set(m.group(1).replace('|', ' ').split()) if m else set()
+    try:
+        import torch
+        if torch.cuda.is_available(): flags.discard('cuda')
+    except ImportError: pass
+    return flags
+
+def executable_copy(nb: Path, folder: Path, name: str) -> Path:
+    """A copy of `nb` in `folder` whose cells `nbdev_test` would skip (`#| cuda` without a GPU, `#| eval: false`) carry
+    the tag `skip-execution`: nbconvert shows them without running them."""
+    data, flags = json.loads(nb.read_text()), skip_flags()
+    for c in data['cells']:
+        if c['cell_type'] != 'code': continue
+        head = [l.strip() for l in ''.join(c['source']).splitlines() if l.strip().startswith('#|')]
+        if any(h[2:].strip() in flags or re.match(r'eval:\s*false', h[2:].strip()) for h in head):
+            c.setdefault('metadata', {}).setdefault('tags', []).append('skip-execution')
+    copy = folder / name
+    copy.write_text(json.dumps(data))
+    return copy
+
+
+def page_name(nb: Path) -> str:
+    "Helper: the HTML page of a notebook (`index.ipynb`, the package overview, becomes overview.html: index.html is the site's)."
+    return 'overview' if nb.stem == 'index' else nb.stem
+
+
 def render(nb: Path, out: Path, timeout: int) -> Path:
     "Execute `nb` in nbs/ and write out/NAME.html with embedded figures and the local MathJax."
     env = {**os.environ, 'IN_TEST': '1'}
-    cmd = [str(Path(sys.executable).parent / 'jupyter'), 'nbconvert', '--to', 'html', '--execute', str(nb), '--output-dir', str(out),
-           f'--ExecutePreprocessor.timeout={timeout}', '--ExecutePreprocessor.cwd=' + str(nb.parent), '--embed-images',
+    src = executable_copy(nb, nb.parent, f'_docs_tmp_{nb.name}')      # beside it: relative paths work; '_': nbdev skips it
+    cmd = [str(Path(sys.executable).parent / 'jupyter'), 'nbconvert', '--to', 'html', '--execute', str(src), '--output-dir', str(out),
+           '--output', page_name(nb), f'--ExecutePreprocessor.timeout={timeout}', '--embed-images',
            '--HTMLExporter.mathjax_url=mathjax/tex-mml-chtml.js', '--HTMLExporter.require_js_url=',
            '--HTMLExporter.widget_renderer_url=']
-    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    try: r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    finally: src.unlink(missing_ok=True)
     if r.returncode != 0: raise SystemExit(f"{nb.name} failed to execute:\n{r.stderr[-3000:]}")
-    page = out / f'{nb.stem}.html'
+    page = out / f'{page_name(nb)}.html'
     text = page.read_text()
     text = re.sub(r'<script[^>]*src="(?:(?:https?:)?//[^"]*)?"[^>]*>\s*</script>', '', text)   # CDN or empty script tags
     # MathJax 3 ignores the template's MathJax-2 configuration: set the notebook delimiters ($...$ inline) before it loads
@@ -67,7 +98,7 @@ def render(nb: Path, out: Path, timeout: int) -> Path:
 
 
 def index_page(out: Path, pages: list, readme_html: str, study: Path | None) -> Path:
-    items = ''.join(f'<li><a href="{p.name}">{html.escape(t)}</a> <code>{html.escape(p.stem)}</code></li>' for p, t in pages)
+    items = ''.join(f'<li><a href="{p.name}">{html.escape(t)}</a> <code>{html.escape(p.stem)}</code></li>' for p, t in pages)   # every page there
     study_link = f'<p><a href="{study.relative_to(out)}">The study report</a></p>' if study else ''
     page = out / 'index.html'
     page.write_text(f"""<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>depthpose_nb</title>
@@ -87,10 +118,10 @@ def main(argv=None):
     a.out.mkdir(parents=True, exist_ok=True)
     fetch_mathjax(a.out)
     chosen = [nb for nb in notebooks() if a.only is None or nb.stem in a.only]
-    pages = []
     for i, nb in enumerate(chosen, 1):
         print(f'[{i}/{len(chosen)}] {nb.name}', flush=True)
-        pages.append((render(nb, a.out, a.timeout), title(nb)))
+        render(nb, a.out, a.timeout)
+    pages = [(a.out / f'{page_name(nb)}.html', title(nb)) for nb in notebooks() if (a.out / f'{page_name(nb)}.html').exists()]
     import mistune
     study = next((s for s in (ROOT / 'docs' / 'study' / 'report.html', ROOT / 'runs' / 'study' / 'report.html') if s.exists()), None)
     if study:
