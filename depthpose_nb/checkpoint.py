@@ -4,7 +4,7 @@
 
 # %% ../nbs/11_checkpoint.ipynb #68f61507
 from __future__ import annotations
-import json, os, pickle, random, re, shutil, zipfile
+import json, os, pickle, random, re, zipfile
 from dataclasses import asdict
 from pathlib import Path
 import numpy as np
@@ -12,6 +12,7 @@ import torch
 
 from . import networks
 from .config import TrainConfig, resolve_device
+from .data import free_bytes
 
 # %% auto #0
 __all__ = ['CKPT_FORMAT', 'READABLE_FORMATS', 'OLD_CKPT_FORMATS', 'ARCHITECTURE_KEYS', 'NUMPY_ARRAY_GLOBALS',
@@ -105,29 +106,28 @@ def save_checkpoint(path, cfg: TrainConfig, depth_net, pose_net, optimizers: dic
     bad = non_finite_weights(dict(depth_net=state['depth_net'], pose_net=state['pose_net']))
     if bad: raise FloatingPointError(f"not writing checkpoint {path}: non-finite weights in {_names(bad)}; the file already "
                                      "there (if any) is kept")
-    path.parent.mkdir(parents=True, exist_ok=True)
     if optimizers is not None:
         state.update(optimizers={k: o.state_dict() for k, o in optimizers.items()},
                      schedulers={k: s.state_dict() for k, s in (schedulers or {}).items()},
                      batch_in_epoch=batch_in_epoch, history=list(history), rng=rng_state(generator))
+    return _atomic_torch_save(state, path)
+
+def _atomic_torch_save(state: dict, path: Path) -> Path:
+    """Helper: `torch.save` to a per-process temporary name beside `path`, then rename; a write that fails (a full disk)
+    removes its temporary file and is an OSError naming `path` and the free space, leaving the file at `path` as it was."""
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f'{path.name}.tmp{os.getpid()}')       # per process: two writers never share one
     try: torch.save(state, tmp)
     except BaseException as e:
         tmp.unlink(missing_ok=True)
         if not isinstance(e, (RuntimeError, OSError)): raise
-        raise OSError(f"could not write checkpoint {path} ({type(e).__name__}: {str(e)[:200]}); {_mb(_free_bytes(path.parent))} "
+        raise OSError(f"could not write checkpoint {path} ({type(e).__name__}: {str(e)[:200]}); {_mb(free_bytes(path.parent))} "
                       f"free on its disk; the previous {path.name} is kept (if there was one). Free some space, then run "
                       "again with the same out_dir to resume") from None
     os.replace(tmp, path)
     return path
 
 def _mb(n): return f"{n / 1e6:.1f} MB"
-
-def _free_bytes(folder) -> int:
-    "Helper: free bytes on the file system of `folder` (or of its first existing parent)."
-    p = Path(folder).absolute()
-    while not p.exists(): p = p.parent
-    return shutil.disk_usage(p).free
 
 def checkpoint_space(arch: dict, epoch_files: int) -> int:
     """Bytes a run of architecture `arch` needs free for its checkpoints: a new `last.pt` (the weights and Adam's two
@@ -140,7 +140,7 @@ def checkpoint_space(arch: dict, epoch_files: int) -> int:
 def check_checkpoint_space(folder, arch: dict, epoch_files: int) -> int:
     """Raise OSError unless the disk of `folder` has `checkpoint_space(arch, epoch_files)` bytes free (a full disk found
     before training, not as torch's 'unexpected pos' at the first checkpoint); returns the free bytes."""
-    need, free = checkpoint_space(arch, epoch_files), _free_bytes(folder)
+    need, free = checkpoint_space(arch, epoch_files), free_bytes(folder)
     if need > free:
         raise OSError(f"not enough disk space at {Path(folder).absolute()} for the checkpoints of this run: {_mb(need)} needed "
                       f"(last.pt and {epoch_files} epoch files), {_mb(free)} free. Free some space or choose another out_dir")
@@ -232,8 +232,7 @@ def convert_checkpoint(src, dst=None) -> Path:
     if fmt not in READABLE_FORMATS: check_checkpoint_format(state, src)
     if isinstance(state.get('rng', {}).get('numpy'), tuple): state['rng']['numpy'] = _numpy_state_dict(state['rng']['numpy'])
     state['format'] = CKPT_FORMAT
-    tmp = dst.with_name(f'{dst.name}.tmp{os.getpid()}')
-    torch.save(state, tmp); os.replace(tmp, dst)
+    _atomic_torch_save(state, dst)
     read_checkpoint(dst)
     return dst
 

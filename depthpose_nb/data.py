@@ -4,7 +4,7 @@
 
 # %% ../nbs/04_data.ipynb #3db46dd5
 from __future__ import annotations
-import os, random
+import os, random, shutil
 from pathlib import Path
 import numpy as np
 import cv2
@@ -16,7 +16,7 @@ from kornia.color import rgb_to_hsv, hsv_to_rgb
 __all__ = ['MAKE_HINT', 'FRAME_DIRS', 'MissingDataError', 'read_calib_file', 'read_kitti_poses', 'read_image', 'read_depth_png',
            'read_mask_png', 'resize_image', 'resize_nearest', 'scale_intrinsics_np', 'relative_pose', 'color_jitter',
            'flip_intrinsics', 'flip_pose', 'OdometrySnippets', 'write_kitti_poses', 'write_calib', 'write_times',
-           'atomic_write', 'write_frame', 'read_frame', 'missing_frames', 'seed_worker', 'make_loader']
+           'atomic_write', 'free_bytes', 'write_frame', 'read_frame', 'missing_frames', 'seed_worker', 'make_loader']
 
 # %% ../nbs/04_data.ipynb #4afae8ea
 MAKE_HINT = ("generate the synthetic benchmark with `python data_scripts/make_synthetic.py --root ROOT`, "
@@ -302,6 +302,12 @@ def atomic_write(path, data):
     tmp = path.with_name(f'{path.name}.tmp{os.getpid()}')
     with open(tmp, 'wb') as f: f.write(data)
     os.replace(tmp, path)
+
+def free_bytes(path) -> int:
+    "Helper: free bytes on the file system that holds `path`, or would hold it (its first existing parent)."
+    p = Path(path).absolute()
+    while not p.exists(): p = p.parent
+    return shutil.disk_usage(p).free
 
 def _png(img):
     "helper: PNG bytes of an (H, W) or (H, W, 3 RGB) uint8 / uint16 array (another dtype is an error)"

@@ -4,9 +4,11 @@
 
 # %% ../nbs/17_download.ipynb #31d9468e
 from __future__ import annotations
-import hashlib, http.client, os, re, shutil, tarfile, time, urllib.error, urllib.parse, urllib.request, zipfile, zlib
+import hashlib, http.client, os, re, tarfile, time, urllib.error, urllib.parse, urllib.request, zipfile, zlib
 from pathlib import Path
 import cv2
+
+from .data import atomic_write, free_bytes
 
 # %% auto #0
 __all__ = ['KITTI_S3', 'MONODEPTH2_RAW', 'KITTI_ARCHIVE_LIST_URL', 'MONODEPTH2_SPLITS', 'KITTI_RAW_DRIVES',
@@ -162,11 +164,9 @@ def read_sha256_file(path) -> dict:
 
 def record_sha256(manifest, name: str, digest: str) -> None:
     "Helper: add `name`'s digest to the manifest file (atomically: the manifest is never left half written)."
-    manifest = Path(manifest); manifest.parent.mkdir(parents=True, exist_ok=True)
-    sums = read_sha256_file(manifest) if manifest.exists() else {}
+    sums = read_sha256_file(manifest) if Path(manifest).exists() else {}
     sums[name] = digest
-    tmp = manifest.with_name(f'{manifest.name}.tmp{os.getpid()}')
-    tmp.write_text(''.join(f'{d}  {n}\n' for n, d in sorted(sums.items()))); os.replace(tmp, manifest)
+    atomic_write(manifest, ''.join(f'{d}  {n}\n' for n, d in sorted(sums.items())).encode())
 
 def check_archive_digest(archive, manifest, known: dict | None = None, log=print, quarantine: bool = True) -> str:
     """The SHA-256 of `archive` against the known digests `known` ({name: hex}, e.g. from `read_sha256_file`) and the
@@ -207,11 +207,9 @@ def check_source_url(url: str, allow_http: bool = False) -> str:
 def check_disk_space(path, needed_bytes, margin=0.05) -> int:
     """helper: raise OSError unless the file system of `path` (or its first existing parent) has `needed_bytes`
     (+ `margin`) free; returns the free bytes."""
-    p = Path(path).absolute()
-    while not p.exists(): p = p.parent
-    free = shutil.disk_usage(p).free
+    free = free_bytes(path)
     if needed_bytes * (1 + margin) > free:
-        raise OSError(f"not enough disk space at {p}: {format_bytes(needed_bytes)} needed (+{margin:.0%} margin), "
+        raise OSError(f"not enough disk space at {Path(path).absolute()}: {format_bytes(needed_bytes)} needed (+{margin:.0%} margin), "
                       f"{format_bytes(free)} free. Free some space or choose another --out.")
     return free
 

@@ -38,11 +38,16 @@ STUDY_ROWS = {             # name: the TrainConfig fields the row sets on top of
 }
 PAPER_ROW = dict(full_icp='full', full_same_updates='full')     # the Table III row a study row is compared with
 
-def updates_per_network(cfg: TrainConfig) -> dict:
-    "Helper: how many optimisation steps update each network in a run of `cfg` (counted from `step_plan`, step by step)."
-    n, steps = dict(depth=0, pose=0), cfg.epochs * cfg.steps_per_epoch
+def updates_per_network(cfg: TrainConfig, steps: int | None = None) -> dict:
+    """Helper: how many of the first `steps` optimisation steps of a run of `cfg` update each network (counted from
+    `step_plan`, step by step); `steps` defaults to the planned `epochs x steps_per_epoch`, which needs `steps_per_epoch`
+    set (0, a full pass, depends on the dataset's size: pass the steps a run made)."""
+    if steps is None:
+        if not cfg.steps_per_epoch: raise ValueError("steps_per_epoch=0 (full passes): pass the run's steps to count its updates")
+        steps = cfg.epochs * cfg.steps_per_epoch
+    n, per_epoch = dict(depth=0, pose=0), cfg.steps_per_epoch or max(steps // cfg.epochs, 1)   # full passes: equal epochs
     for s in range(steps):
-        for net in step_plan(cfg, s, s // cfg.steps_per_epoch)['which']: n[net] += 1
+        for net in step_plan(cfg, s, s // per_epoch)['which']: n[net] += 1
     return n
 
 def row_config(row: str, base: dict, seed: int, out_dir) -> TrainConfig:
@@ -111,13 +116,14 @@ def run_record(out_dir, row: str, seed: int, takeoff: float = 0.75) -> dict:
     hist = [h for h in m['history'] if 'test' in h]
     final = dict(m['final']['mean'])
     final['scale_cv'] = final['ratio_std'] / final['ratio_mean'] if final.get('ratio_mean') else None
-    try: updates = updates_per_network(validate(m['config']))
+    steps = hist[-1]['step'] if hist else 0
+    try: updates = updates_per_network(validate(m['config']), steps)      # the steps this run made
     except (ValueError, TypeError): updates = None           # a run of an older version with settings this one lacks
     untrained = hist[0]['test']['mean']['abs_rel'] if hist and hist[0].get('step') == 0 else None
     rec.update(status='ok', metrics={k: final.get(k) for k, _, _ in STUDY_METRICS}, untrained_abs_rel=untrained,
                took_off=untrained is not None and final['abs_rel'] < takeoff * untrained,
                curve=[(h['step'], h['test']['mean']['abs_rel']) for h in hist], updates=updates,
-               steps=hist[-1]['step'] if hist else None, seconds=sum(h.get('seconds', 0.) for h in m['history']))
+               steps=steps, seconds=sum(h.get('seconds', 0.) for h in m['history']))
     return rec
 
 def collect_study(study_dir, rows, seeds, takeoff: float = 0.75) -> list:

@@ -74,7 +74,7 @@ def non_finite_gradients(nets: dict) -> tuple:
             return n, [k for k, g in named if not bool(torch.isfinite(g).all())]
     return None, []
 
-def _terms_with_non_finite_gradient(batch, run, spec, cfg, which, net, generator) -> list:
+def _terms_with_non_finite_gradient(batch, run, spec, which, net, generator) -> list:
     "Helper: the terms of the objective whose own gradient in `net` is not finite (the forward pass again, same draws)."
     terms = compute_terms(batch, run['depth'], run['pose'], spec, generator)
     params = [p for p in net.parameters() if p.requires_grad]
@@ -104,7 +104,7 @@ def train_step(batch, depth_net, pose_net, optimizers: dict, cfg: TrainConfig, t
         bad_net, bad_params = non_finite_gradients({n: nets[n] for n in train})
         if bad_net:
             if generator is not None: generator.set_state(draws)
-            culprits = _terms_with_non_finite_gradient(batch, run, spec, cfg, which, nets[bad_net], generator)
+            culprits = _terms_with_non_finite_gradient(batch, run, spec, which, nets[bad_net], generator)
             raise DivergenceError(f"gradient of the {bad_net} network ({len(bad_params)} parameters, e.g. {bad_params[0]}; "
                                   f"terms whose gradient is not finite: {', '.join(culprits) or 'none alone'})")
         for n in train: optimizers[n].step()
