@@ -4,7 +4,7 @@
 
 # %% ../nbs/21_study.ipynb #668ba904
 from __future__ import annotations
-import base64, html, io, json, math, platform, subprocess
+import base64, html, io, json, math, platform, re, subprocess
 from dataclasses import asdict
 from pathlib import Path
 import numpy as np
@@ -23,7 +23,7 @@ from .evaluate import PAPER_TABLES
 __all__ = ['STUDY_ROWS', 'PAPER_ROW', 'STUDY_METRICS', 'updates_per_network', 'row_config', 'run_folder', 'study_plan',
            'run_finished', 'run_study', 'run_record', 'collect_study', 't975', 'mean_ci', 'paired_delta', 'verdict',
            'seeds_to_resolve', 'study_summary', 'summary_tables', 'markdown_table', 'curve_figure', 'environment',
-           'study_markdown', 'study_html', 'write_study_report']
+           'report_sections', 'study_markdown', 'study_html', 'write_study_report']
 
 # %% ../nbs/21_study.ipynb #c05c93f1
 STUDY_ROWS = {             # name: the TrainConfig fields the row sets on top of the study's base settings
@@ -268,52 +268,56 @@ def environment() -> dict:
     return dict(commit=commit, torch=torch.__version__, python=platform.python_version(), machine=platform.machine(),
                 cpu_threads=torch.get_num_threads(), gpu=torch.cuda.get_device_name(0) if torch.cuda.is_available() else None)
 
-def study_markdown(summary: dict, env: dict, command: str, rows, seeds, figure: str | None = None) -> str:
-    "The report as markdown: what was run, the Table III analog, the mechanism table, how to read it, how to reproduce."
+def report_sections(summary: dict, env: dict, command: str, rows, seeds, takeoff: float = 0.75) -> list:
+    """Helper: the report once, as `(kind, content)` pairs that `study_markdown` and `study_html` both render: 'h1', 'h2',
+    'p' (text with `code` and *emphasis*), 'table' (rows of `summary_tables`), 'figure' and 'pre'."""
     t = summary_tables(summary)
-    return '\n\n'.join([
-        '# depthpose_nb study report',
-        f"Rows {', '.join(rows)}; seeds {' '.join(map(str, seeds))}. Environment: commit `{env['commit']}`, torch {env['torch']}, "
-        f"python {env['python']}, {env['cpu_threads']} CPU threads" + (f", GPU {env['gpu']}" if env['gpu'] else ', no GPU') + '.',
-        '## Depth (Table III analog)',
-        'Mean ± 95 % confidence half-width over seeds (Student t). Δ: per-seed difference from `baseline` (same seed: same '
-        'data order and initialisation), mean ± 95 % half-width; verdict: *better* or *worse* when that interval excludes 0, '
-        'else *not resolved*. "seeds for the paper Δ": paired seeds an AbsRel change of the paper\'s relative size would need '
-        'at this study\'s spread. Took off: final AbsRel below 0.75 x the untrained networks\'.',
-        markdown_table(t['table3']),
-        '## What each term is meant to move',
-        'Pose (L_ep): 3- and 5-frame ATE, t_err, r_err. Depth scale consistency along a sequence (L_3D): scale CV, the spread '
-        '(std / mean) of the per-frame median-scaling ratio. Lower is better for all.',
-        markdown_table(t['mechanism']),
-        *([f'## Test AbsRel during training\n\n![AbsRel against step]({figure})'] if figure else []),
-        '## How to reproduce', f'```\n{command}\n```'])
+    gpu = f", GPU {env['gpu']}" if env['gpu'] else ', no GPU'
+    return [('h1', 'depthpose_nb study report'),
+            ('p', f"Rows {', '.join(rows)}; seeds {' '.join(map(str, seeds))}. Environment: commit `{env['commit']}`, "
+                  f"torch {env['torch']}, python {env['python']}, {env['cpu_threads']} CPU threads{gpu}."),
+            ('h2', 'Depth (Table III analog)'),
+            ('p', 'Mean ± 95 % confidence half-width over seeds (Student t). Δ: per-seed difference from `baseline` (same seed: '
+                  'same data order and initialisation), mean ± 95 % half-width; verdict: *better* or *worse* when that interval '
+                  'excludes 0, else *not resolved*. "Seeds for the paper Δ": paired seeds an AbsRel change of the paper\'s '
+                  f'relative size would need at this study\'s spread. Took off: final AbsRel below {takeoff:g} × the untrained '
+                  'networks\'.'),
+            ('table', t['table3']),
+            ('h2', 'What each term is meant to move'),
+            ('p', 'Pose (L_ep): 3- and 5-frame ATE, t_err, r_err. Depth scale consistency along a sequence (L_3D): scale CV, '
+                  'the spread (std / mean) of the per-frame median-scaling ratio. Lower is better for all.'),
+            ('table', t['mechanism']),
+            ('figure', 'Test AbsRel during training'),
+            ('h2', 'How to reproduce'), ('pre', command)]
 
-def study_html(summary: dict, env: dict, command: str, rows, seeds, figure_png: bytes | None) -> str:
-    """The report as one self-contained HTML page: inline style, the figure as a data URI, no script and nothing fetched
-    from the network, so it reads offline."""
-    t, esc = summary_tables(summary), html.escape
-    fig = (f'<h2>Test AbsRel during training</h2><img alt="test AbsRel against training step, one line per row" '
-           f'src="data:image/png;base64,{base64.b64encode(figure_png).decode()}">') if figure_png else ''
-    gpu = f", GPU {esc(env['gpu'])}" if env['gpu'] else ', no GPU'
-    return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>depthpose_nb study report</title><style>{_CSS}</style></head><body>
-<h1>depthpose_nb study report</h1>
-<p>Rows {esc(', '.join(rows))}; seeds {esc(' '.join(map(str, seeds)))}. Environment: commit <code>{esc(env['commit'])}</code>,
-torch {esc(env['torch'])}, python {esc(env['python'])}, {env['cpu_threads']} CPU threads{gpu}.</p>
-<h2>Depth (Table III analog)</h2>
-<p>Mean ± 95&nbsp;% confidence half-width over seeds (Student t). Δ: per-seed difference from <code>baseline</code> (same seed:
-same data order and initialisation), mean ± 95&nbsp;% half-width; verdict: <em>better</em> or <em>worse</em> when that interval
-excludes 0, else <em>not resolved</em>. "Seeds for the paper Δ": paired seeds an AbsRel change of the paper's relative size
-would need at this study's spread. Took off: final AbsRel below 0.75 × the untrained networks'.</p>
-{_html_table(t['table3'])}
-<h2>What each term is meant to move</h2>
-<p>Pose (L_ep): 3- and 5-frame ATE, t_err, r_err. Depth scale consistency along a sequence (L_3D): scale CV, the spread
-(std / mean) of the per-frame median-scaling ratio. Lower is better for all.</p>
-{_html_table(t['mechanism'])}
-{fig}
-<h2>How to reproduce</h2><pre>{esc(command)}</pre>
-</body></html>
-"""
+def study_markdown(summary: dict, env: dict, command: str, rows, seeds, figure: str | None = None, takeoff: float = 0.75) -> str:
+    "The report as markdown (`report_sections`); `figure` is the path of the AbsRel figure, left out when None."
+    out = []
+    for kind, x in report_sections(summary, env, command, rows, seeds, takeoff):
+        if kind == 'figure':
+            if figure: out.append(f'## {x}\n\n![{x}]({figure})')
+        else: out.append({'h1': '# ' + str(x), 'h2': '## ' + str(x), 'p': x, 'pre': f'```\n{x}\n```'}.get(kind) or markdown_table(x))
+    return '\n\n'.join(out)
+
+def _inline_html(text: str) -> str:
+    "Helper: `text` escaped for HTML, with `code` and *emphasis* as in markdown."
+    t = html.escape(text, quote=False)
+    return re.sub(r'\*([^*]+)\*', r'<em>\1</em>', re.sub(r'`([^`]+)`', r'<code>\1</code>', t))
+
+def study_html(summary: dict, env: dict, command: str, rows, seeds, figure_png: bytes | None, takeoff: float = 0.75) -> str:
+    """The report as one self-contained HTML page (`report_sections`): inline style, the figure as a data URI, no script
+    and nothing fetched from the network, so it reads offline."""
+    body = []
+    for kind, x in report_sections(summary, env, command, rows, seeds, takeoff):
+        if kind in ('h1', 'h2'): body.append(f'<{kind}>{html.escape(x)}</{kind}>')
+        elif kind == 'p': body.append(f'<p>{_inline_html(x)}</p>')
+        elif kind == 'pre': body.append(f'<pre>{html.escape(x)}</pre>')
+        elif kind == 'table': body.append(_html_table(x))
+        elif figure_png:
+            body.append(f'<h2>{html.escape(x)}</h2><img alt="test AbsRel against training step, one line per row" '
+                        f'src="data:image/png;base64,{base64.b64encode(figure_png).decode()}">')
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>depthpose_nb study report</title>'
+            f'<style>{_CSS}</style></head><body>\n' + '\n'.join(body) + '\n</body></html>\n')
 
 def write_study_report(study_dir, rows, seeds, command: str, takeoff: float = 0.75) -> dict:
     "Collect the study folder and write `report.json`, `report.md` (figure beside it) and `report.html`; returns their paths."
@@ -325,6 +329,7 @@ def write_study_report(study_dir, rows, seeds, command: str, takeoff: float = 0.
     if png: atomic_write(study_dir / 'abs_rel_vs_step.png', png)
     atomic_write(paths['json'], json.dumps(dict(environment=env, command=command, rows=list(rows), seeds=list(seeds),
                                                 summary=summary, runs=records), indent=1, default=str).encode())
-    atomic_write(paths['md'], study_markdown(summary, env, command, rows, seeds, 'abs_rel_vs_step.png' if png else None).encode())
-    atomic_write(paths['html'], study_html(summary, env, command, rows, seeds, png).encode())
+    atomic_write(paths['md'], study_markdown(summary, env, command, rows, seeds, 'abs_rel_vs_step.png' if png else None,
+                                             takeoff).encode())
+    atomic_write(paths['html'], study_html(summary, env, command, rows, seeds, png, takeoff).encode())
     return paths

@@ -1,7 +1,6 @@
 """The smoke study through the job users run (`make report SMOKE=1` = papermill nbs/study.ipynb -p smoke True): two rows,
 two seeds, each through the one training path; the HTML report must be self-contained and give every row an interval."""
-import json, re, subprocess, sys
-from pathlib import Path
+import json, re, subprocess
 
 
 def test_smoke_study_writes_a_self_contained_report(tmp_path, repo_root, venv_bin):
