@@ -4,7 +4,7 @@
 
 # %% ../nbs/19_evaluate.ipynb #3fb42cf5
 from __future__ import annotations
-import argparse, datetime, json, os, sys, time
+import argparse, datetime, json, sys, time
 from pathlib import Path
 import numpy as np
 import torch
@@ -14,13 +14,13 @@ from tqdm.auto import tqdm
 from . import evaluation, geometry, kitti, make3d, networks, photometric
 from .config import data_root, resolve_device
 from .checkpoint import load_models
-from .data import MissingDataError, OdometrySnippets, read_depth_png, resize_image
+from .data import MissingDataError, OdometrySnippets, read_depth_png, read_mask_png, resize_image
 
 # %% auto #0
-__all__ = ['DATASETS', 'DEFAULT_CAPS', 'PREPARE_HINTS', 'POSE_KEYS', 'DEPTH_KEYS', 'PAPER_TABLES', 'TABLE_I_COLUMNS',
-           'predict_depth_batch', 'resize_depth', 'resolve_eigen_files', 'eval_eigen', 'pose_metrics',
-           'plot_trajectory', 'run_sequence', 'eval_odometry', 'evaluate_sequences', 'eval_synthetic', 'eval_make3d',
-           'results_to_markdown', 'check_dataset', 'write_results', 'sample_inputs', 'prediction_figure',
+__all__ = ['DATASETS', 'DEFAULT_CAPS', 'PREPARE_HINTS', 'MOVING_KEYS', 'POSE_KEYS', 'DEPTH_KEYS', 'PAPER_TABLES',
+           'TABLE_I_COLUMNS', 'predict_depth_batch', 'resize_depth', 'resolve_eigen_files', 'eval_eigen',
+           'pose_metrics', 'plot_trajectory', 'run_sequence', 'eval_odometry', 'evaluate_sequences', 'eval_synthetic',
+           'eval_make3d', 'results_to_markdown', 'check_dataset', 'write_results', 'sample_inputs', 'prediction_figure',
            'run_evaluation', 'build_parser', 'default_out_dir', 'main']
 
 # %% ../nbs/19_evaluate.ipynb #6c33d7cf
@@ -292,6 +292,22 @@ def _sequence_names(root, sequences=None) -> list:
                                f"To fix: pass sequences from that list (--sequences), or {PREPARE_HINTS['synthetic']}")
     return sequences
 
+MOVING_KEYS = ('moving_abs_rel', 'static_abs_rel', 'moving_a1', 'static_a1', 'moving_pixels', 'static_pixels',
+               'moving_ate5', 'static_ate5', 'moving_snippets', 'static_snippets')
+
+def _moving_masks(ds, seq, n: int):
+    "Helper: the moving-object masks `(H0, W0)` bool of frames 0..n-1 of `seq` (its moving_2 folder), or None without one."
+    d = ds.info[seq]['dir'] / 'moving_2'
+    return [read_mask_png(d / f'{t:06d}.png') > 0 for t in range(n)] if d.is_dir() else None
+
+def _region_keys(regions: dict) -> dict:
+    "Helper: {moving: [region_depth_metrics per frame], static: [...]} -> moving_/static_ abs_rel, a1, pixels (pooled)."
+    out = {}
+    for name, parts in regions.items():
+        m = evaluation.pool_region_metrics(parts)
+        out.update({f'{name}_abs_rel': m['abs_rel'], f'{name}_a1': m['a1'], f'{name}_pixels': m['pixels']})
+    return out
+
 POSE_KEYS = ('ate3_mean', 'ate3_std', 'ate5_mean', 'ate5_std', 't_err', 'r_err', 'traj_ate', 'traj_scale')   # averaged in 'mean'
 DEPTH_KEYS = (*evaluation.METRIC_KEYS, 'ratio_mean', 'ratio_std', 'ratio_median', 'num_images')
 
@@ -306,23 +322,37 @@ def evaluate_sequences(depth_net, pose_net, tests: dict, depth_range=(0.1, 100.)
     one of those frames, resized to the GT in disparity space (`resize_depth`), median-scaled, capped at `max_depth`;
     pose: `pose_metrics` of the n relative poses. Returns {sequence: {depth metrics, ratio_*, num_images, POSE_KEYS,
     the rest of `pose_metrics`, pred_traj, gt_traj}, 'mean': {depth metrics over the frames of every sequence, POSE_KEYS averaged over sequences}}.
+    Where a sequence has moving-object masks (`moving_2/`), also MOVING_KEYS: AbsRel and delta<1.25 on moving and on static
+    pixels (`evaluation.region_depth_metrics` under each frame's median scaling, pooled over pixels; `*_pixels` counts)
+    and the 5-frame ATE of snippets with and without moving objects (`evaluation.split_snippet_errors`; `*_snippets`
+    counts); in 'mean' pooled over the pixels and snippets of all sequences.
     With `plot_dir`, a top-view trajectory plot per sequence (`trajectory_plot`: its path)."""
-    res, pooled = {}, []
+    res, pooled, regions = {}, [], {s: dict(moving=[], static=[]) for s in tests}
     for s, ds in tests.items():
         _sequence_frames(ds, s)
         n = min(len(ds), frames) if frames else len(ds)
         depths, rel = run_sequence(depth_net if ds.has_depth else None, pose_net, ds, post_process, depth_range, batch_size,
                                    device, num_workers, progress, f'test {s}', max_frames=n)
-        r = {}
+        r, masks = {}, _moving_masks(ds, s, n + 1)
         if depths:
             per = []
             for t, d in enumerate(depths):
                 gt = read_depth_png(ds.info[s]['dir'] / 'depth_2' / f'{t:06d}.png')
-                per.append(evaluation.depth_metrics(gt, resize_depth(d, *gt.shape), min_depth=min_depth, max_depth=max_depth))
+                pred = resize_depth(d, *gt.shape)
+                per.append(evaluation.depth_metrics(gt, pred, min_depth=min_depth, max_depth=max_depth))
+                if masks is not None:
+                    for name, region in (('moving', masks[t]), ('static', ~masks[t])):
+                        regions[s][name].append(evaluation.region_depth_metrics(gt, pred, region, per[-1][1], min_depth, max_depth))
             r.update(_summarise(per)); pooled += per
+            if masks is not None: r.update(_region_keys(regions[s]))
         if rel is not None:
             gt_w = _gt_cam_poses(ds, s)[:n + 1]
             r.update(pose_metrics(gt_w, rel, align, lengths, step))
+            if masks is not None and len(gt_w) >= 5:
+                errs = evaluation.ate_snippets(gt_w, rel, 5, return_all=True)[2]
+                sp = evaluation.split_snippet_errors(errs, [m.mean() for m in masks], 5)
+                r.update(moving_ate5=sp['moving'], static_ate5=sp['static'], moving_snippets=sp['moving_snippets'],
+                         static_snippets=sp['static_snippets'])
             r['pred_traj'] = evaluation.accumulate_poses(rel)[:, :3, 3].tolist(); r['gt_traj'] = gt_w[:, :3, 3].tolist()
             if plot_dir is not None:
                 f = Path(plot_dir) / f'trajectory_{s}.png'; plot_trajectory(gt_w, rel, f, f'sequence {s}')
@@ -332,21 +362,30 @@ def evaluate_sequences(depth_net, pose_net, tests: dict, depth_range=(0.1, 100.)
     for k in POSE_KEYS:
         vals = [res[s][k] for s in tests if res[s].get(k) is not None]
         if vals: mean[k] = float(np.mean(vals))
+    if any(regions[s]['moving'] for s in tests):       # pooled over the pixels of every sequence with masks
+        mean.update(_region_keys({k: [q for s in tests for q in regions[s][k]] for k in ('moving', 'static')}))
+    for k in ('moving', 'static'):                      # pooled over the snippets of every sequence with masks
+        n_k = sum(res[s].get(f'{k}_snippets', 0) for s in tests)
+        if n_k: mean.update({f'{k}_ate5': float(sum(res[s][f'{k}_ate5'] * res[s][f'{k}_snippets'] for s in tests
+                                                      if res[s].get(f'{k}_snippets')) / n_k), f'{k}_snippets': n_k})
     res['mean'] = mean
     return res
 
 def _layout(depth_net, pose_net, tests, caps, frames=0, post_process=False, align='scale', lengths=None, step=None,
             plot_dir=None, batch_size=8, device=None, depth_range=(0.1, 100.), min_depth=1e-3, num_workers=0, progress=False):
-    "Helper: `evaluate_sequences` for every cap in `caps` (pose once), laid out as results.json has it."
+    """Helper: `evaluate_sequences` for every cap in `caps` (pose once), laid out as results.json has it (`trajectories`:
+    {sequence: dict(pred, gt)}, the camera positions `(N, 3)` of the test, as lists)."""
     by_cap = {float(c): evaluate_sequences(depth_net, pose_net if i == 0 else None, tests, depth_range, c, frames, post_process,
                                            align, lengths, step, batch_size, device, num_workers, progress, min_depth,
                                            plot_dir if i == 0 else None)
               for i, c in enumerate(caps)}
     first = by_cap[float(caps[0])]
     depth_keys = lambda r: {k: r[k] for k in DEPTH_KEYS if k in r}
+    region_depth = {k for k in MOVING_KEYS if 'ate5' not in k and 'snippets' not in k}
     out = dict(test={k: {kk: vv for kk, vv in v.items() if kk not in ('pred_traj', 'gt_traj')} for k, v in first.items()},
-               pose={s: {k: v for k, v in first[s].items() if k not in DEPTH_KEYS and k not in ('pred_traj', 'gt_traj')}
-                     for s in tests})
+               pose={s: {k: v for k, v in first[s].items() if k not in DEPTH_KEYS and k not in region_depth
+                         and k not in ('pred_traj', 'gt_traj')} for s in tests},
+               trajectories={s: dict(pred=first[s]['pred_traj'], gt=first[s]['gt_traj']) for s in tests if 'pred_traj' in first[s]})
     if first['mean'].get('num_images'):
         out.update(depth={_cap_key(c): depth_keys(r['mean']) for c, r in by_cap.items()},
                    depth_per_sequence={s: {_cap_key(c): depth_keys(r[s]) for c, r in by_cap.items()} for s in tests})

@@ -10,8 +10,9 @@ import torch.nn.functional as F
 
 # %% auto #0
 __all__ = ['CROP_FRACTIONS', 'METRIC_KEYS', 'KITTI_LENGTHS', 'eigen_crop_mask', 'resize_prediction', 'depth_metrics',
-           'evaluate_depth', 'flip_post_process', 'relative_poses', 'accumulate_poses', 'snippet_ate', 'ate_snippets',
-           'align_sim3', 'trajectory_error', 'kitti_odometry_errors']
+           'evaluate_depth', 'region_depth_metrics', 'pool_region_metrics', 'flip_post_process', 'relative_poses',
+           'accumulate_poses', 'snippet_ate', 'ate_snippets', 'split_snippet_errors', 'align_sim3', 'trajectory_error',
+           'kitti_odometry_errors']
 
 # %% ../nbs/06_evaluation.ipynb #e019971c
 def _np(x, name="array") -> np.ndarray:
@@ -78,6 +79,28 @@ def evaluate_depth(gts, preds, **kwargs) -> dict:
     out.update(ratio_mean=float(rs.mean()), ratio_std=float(rs.std()), ratio_median=float(np.median(rs)), num_images=len(rs))
     return out
 
+# %% ../nbs/06_evaluation.ipynb #3c512a41
+def region_depth_metrics(gt, pred, region, ratio: float = 1., min_depth: float = 1e-3, max_depth: float = 80.) -> dict:
+    """Helper (mechanism metric for L_sub): AbsRel, SqRel and delta<1.25 of `ratio * pred` over the valid GT pixels
+    (`min_depth < gt < max_depth`) inside `region`; `gt`, `pred` `(H, W)` metres, `region` `(H, W)` bool; the prediction is
+    scaled by the frame's median-scaling `ratio` and clipped to [min_depth, max_depth] as in `depth_metrics`.
+    Returns dict(abs_rel, sq_rel, a1, pixels); the metrics are None where the region holds no valid pixel."""
+    gt, pred, region = _np(gt, "gt"), _np(pred, "pred"), np.asarray(region)
+    if gt.ndim != 2 or gt.shape != pred.shape or region.shape != gt.shape:
+        raise ValueError(f"gt, pred and region must be (H, W) maps of one size, got {gt.shape}, {pred.shape}, {region.shape}")
+    v = (gt > min_depth) & (gt < max_depth) & region.astype(bool)
+    if not v.any(): return dict(abs_rel=None, sq_rel=None, a1=None, pixels=0)
+    g, p = gt[v], np.clip(pred[v] * ratio, min_depth, max_depth)
+    return dict(abs_rel=float(np.mean(np.abs(g - p) / g)), sq_rel=float(np.mean((g - p) ** 2 / g)),
+                a1=float(np.mean(np.maximum(g / p, p / g) < 1.25)), pixels=int(v.sum()))
+
+def pool_region_metrics(parts) -> dict:
+    "Helper: pixel-weighted mean of `region_depth_metrics` results (frames, or sequences) -> dict(abs_rel, sq_rel, a1, pixels)."
+    parts = [q for q in parts if q['pixels']]
+    n = sum(q['pixels'] for q in parts)
+    if not n: return dict(abs_rel=None, sq_rel=None, a1=None, pixels=0)
+    return {**{k: float(sum(q[k] * q['pixels'] for q in parts) / n) for k in ('abs_rel', 'sq_rel', 'a1')}, 'pixels': n}
+
 # %% ../nbs/06_evaluation.ipynb #a1b7234b
 def flip_post_process(disp, disp_flipped):
     "Helper (evaluation protocol): blend `(..., H, W)` disparity and the (still mirrored) prediction on the flipped image."
@@ -134,6 +157,20 @@ def ate_snippets(gt_poses, pred_rel, snippet_len: int = 5, return_all: bool = Fa
                      for i in range(len(gt_poses) - snippet_len + 1)])
     res = (float(errs.mean()), float(errs.std()))
     return (*res, errs) if return_all else res
+
+# %% ../nbs/06_evaluation.ipynb #82f78b10
+def split_snippet_errors(errors, moving_fraction, snippet_len: int = 5, threshold: float = 0.01) -> dict:
+    """Helper (mechanism metric for L_sub): per-snippet ATE `errors` `(S,)` (from `ate_snippets(..., return_all=True)`;
+    snippet i spans frames i..i+snippet_len-1) split by the per-frame moving-pixel fraction `moving_fraction` `(F,)`,
+    F = S + snippet_len - 1: 'moving' snippets have a frame with fraction >= `threshold`, 'static' ones none above 0.
+    Returns dict(moving, static (mean ATE or None), moving_snippets, static_snippets (counts))."""
+    e, f = np.asarray(errors, float), np.asarray(moving_fraction, float)
+    if e.ndim != 1 or f.ndim != 1 or len(f) != len(e) + snippet_len - 1:
+        raise ValueError(f"need (S,) errors and (S + snippet_len - 1,) fractions, got {e.shape}, {f.shape}, snippet_len {snippet_len}")
+    peak = np.array([f[i:i + snippet_len].max() for i in range(len(e))])
+    mov, sta = e[peak >= threshold], e[peak == 0]
+    return dict(moving=float(mov.mean()) if len(mov) else None, static=float(sta.mean()) if len(sta) else None,
+                moving_snippets=int(len(mov)), static_snippets=int(len(sta)))
 
 # %% ../nbs/06_evaluation.ipynb #366944a8
 def align_sim3(src, dst, with_scale: bool = True):

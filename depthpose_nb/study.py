@@ -13,17 +13,21 @@ import torch
 from tqdm.auto import tqdm
 
 from . import training
-from .config import TrainConfig, validate, smoke_config
+from .config import TrainConfig, validate, smoke_config, data_root
+from .checkpoint import save_checkpoint, load_models
 from .training import step_plan
 from .losses import DivergenceError
 from .data import atomic_write
+from . import evaluate, evaluation
 from .evaluate import PAPER_TABLES
 
 # %% auto #0
-__all__ = ['STUDY_ROWS', 'PAPER_ROW', 'STUDY_METRICS', 'updates_per_network', 'row_config', 'run_folder', 'study_plan',
-           'run_finished', 'run_study', 'run_record', 'collect_study', 't975', 'mean_ci', 'paired_delta', 'verdict',
-           'seeds_to_resolve', 'study_summary', 'summary_tables', 'markdown_table', 'curve_figure', 'environment',
-           'report_sections', 'study_markdown', 'study_html', 'write_study_report']
+__all__ = ['STUDY_ROWS', 'PAPER_ROW', 'OWN_TEST', 'STUDY_METRICS', 'FIGURE_ALT', 'updates_per_network', 'row_config',
+           'run_folder', 'study_plan', 'run_finished', 'run_study', 'eval_target', 'untrained_folder',
+           'write_untrained', 'evaluate_checkpoint', 'finish_run', 'flat_metrics', 'run_record', 'collect_study',
+           't975', 'mean_ci', 'paired_delta', 'verdict', 'seeds_to_resolve', 'study_summary', 'summary_tables',
+           'markdown_table', 'curve_figure', 'depth_figure', 'trajectory_figure', 'cost_table', 'environment',
+           'findings', 'report_sections', 'study_markdown', 'study_html', 'write_study_report']
 
 # %% ../nbs/21_study.ipynb #c05c93f1
 STUDY_ROWS = {             # name: the TrainConfig fields the row sets on top of the study's base settings
@@ -82,53 +86,136 @@ def run_finished(out_dir) -> bool:
     try: return 'final' in json.loads(m.read_text())
     except (OSError, json.JSONDecodeError): return False
 
-def run_study(plan: list, log=print) -> list:
-    """Run every entry of `plan` through `training.train` into its own folder. A finished run is skipped, an unfinished one
-    resumes from its `last.pt`; a run that diverges is recorded (`diverged.json`: step and message) and the study goes on,
-    since a row whose seeds diverge is a result, not a crash. Returns `[(row, seed, 'done' | 'skipped' | 'diverged')]`."""
+def run_study(plan: list, log=print, eval_dataset: str = '', eval_path: str = '') -> list:
+    """Run every entry of `plan` through `training.train` into its own folder, then `finish_run` (the final and the
+    untrained networks on the whole test of `eval_target`). A finished run is not trained again (its evaluation is made
+    if it is missing), an unfinished one resumes from its `last.pt`; a run that diverges is recorded (`diverged.json`: its
+    message) and the study goes on, since a row whose seeds diverge is a result, not a crash.
+    Returns `[(row, seed, 'done' | 'skipped' | 'diverged')]`."""
     out = []
     for i, p in enumerate(tqdm(plan, desc='study runs', leave=False)):
-        if run_finished(p['out_dir']): out.append((p['row'], p['seed'], 'skipped')); continue
-        log(f"[{i + 1}/{len(plan)}] {p['row']} seed {p['seed']} -> {p['out_dir']}")
-        try:
-            training.train(p['cfg']); out.append((p['row'], p['seed'], 'done'))
-        except DivergenceError as e:
-            atomic_write(Path(p['out_dir']) / 'diverged.json', json.dumps(dict(message=str(e)), indent=1).encode())
-            out.append((p['row'], p['seed'], 'diverged')); log(f"  diverged: {e}")
+        if not run_finished(p['out_dir']):
+            log(f"[{i + 1}/{len(plan)}] {p['row']} seed {p['seed']} -> {p['out_dir']}")
+            try: training.train(p['cfg']); st = 'done'
+            except DivergenceError as e:
+                atomic_write(Path(p['out_dir']) / 'diverged.json', json.dumps(dict(message=str(e)), indent=1).encode())
+                st = 'diverged'; log(f"  diverged: {e}")
+        else: st = 'diverged' if (Path(p['out_dir']) / 'diverged.json').exists() else 'skipped'
+        if st != 'diverged': finish_run(p, eval_dataset, eval_path)
+        out.append((p['row'], p['seed'], st))
     return out
+
+# %% ../nbs/21_study.ipynb #280066b2
+OWN_TEST = dict(synthetic='synthetic', kitti='kitti', kitti_odom='kitti_odom')   # training dataset: the test it has
+
+def eval_target(cfg: TrainConfig, eval_dataset: str = '', eval_path: str = '') -> tuple:
+    """Helper: `(dataset, folder)` on which the study evaluates runs of `cfg`: `eval_dataset` (an `evaluate.DATASETS`
+    name) at `eval_path`; by default the training data's own test (the embedded benchmark's or KITTI odometry's test
+    sequences; the Eigen split of a `prepare_kitti_raw.py` folder), at the training data's folder."""
+    ds = eval_dataset or OWN_TEST.get(cfg.dataset)
+    if ds is None:
+        raise ValueError(f"the study trains on {cfg.dataset!r}, which has no test set of its own: pass eval_dataset "
+                         "(e.g. 'kitti') and eval_path (a prepare_kitti_raw.py folder)")
+    evaluate.check_dataset(ds)
+    if not eval_path and ds != OWN_TEST.get(cfg.dataset):
+        raise ValueError(f"eval_dataset {ds!r} differs from the training dataset {cfg.dataset!r}: pass its folder as eval_path")
+    return ds, str(eval_path or data_root(cfg))
+
+def untrained_folder(study_dir, seed: int) -> Path:
+    "Helper: where the study keeps the untrained networks of `seed` and their evaluation."
+    return Path(study_dir) / 'untrained' / f'seed-{seed}'
+
+def write_untrained(cfg: TrainConfig, folder) -> Path:
+    """The networks a run of `cfg` starts from (`training.build_models`, seeded by `cfg.seed`) as a 0-step checkpoint
+    `folder/checkpoints/last.pt` (kept when it exists); returns its path."""
+    ck = Path(folder) / 'checkpoints' / 'last.pt'
+    if not ck.exists():
+        dn, pn = training.build_models(cfg, 'cpu')
+        save_checkpoint(ck, cfg, dn, pn)
+    return ck
+
+def evaluate_checkpoint(ckpt, dataset: str, data_path, out_dir, device: str = 'auto') -> dict:
+    """`evaluate.run_evaluation` of `ckpt` on the whole test of `dataset` at `data_path`, written to `out_dir`
+    (results.json, results.md, figures); the results already there are returned instead when they are of the same
+    checkpoint step and dataset."""
+    f = Path(out_dir) / 'results.json'
+    step = torch.load(ckpt, map_location='cpu', weights_only=True).get('step')
+    try:
+        old = json.loads(f.read_text())
+        if old['meta']['dataset'] == dataset and old['meta']['step'] == step and old['meta']['data_path'] == str(data_path):
+            return old
+    except (OSError, ValueError, KeyError, TypeError): pass
+    return evaluate.run_evaluation(ckpt, dataset, data_path, out_dir=out_dir, device=device, figures=False)
+
+def finish_run(p: dict, eval_dataset: str = '', eval_path: str = '') -> dict:
+    """The study's evaluations of one finished run of `plan` entry `p`: dict(final=results of RUN/checkpoints/last.pt,
+    untrained=results of the seed's untrained networks), both on `eval_target(p['cfg'], eval_dataset, eval_path)`."""
+    cfg, out = p['cfg'], Path(p['out_dir'])
+    ds, path = eval_target(cfg, eval_dataset, eval_path)
+    un = untrained_folder(out.parent.parent, p['seed'])
+    return dict(final=evaluate_checkpoint(out / 'checkpoints' / 'last.pt', ds, path, out / 'eval_study', cfg.device),
+                untrained=evaluate_checkpoint(write_untrained(cfg, un), ds, path, un / 'eval_study', cfg.device))
 
 # %% ../nbs/21_study.ipynb #5adacbad
 STUDY_METRICS = (('abs_rel', 'AbsRel', True), ('sq_rel', 'SqRel', True), ('rmse', 'RMSE', True), ('a1', 'd1', False),
                  ('ate3_mean', 'ATE3 (m)', True), ('ate5_mean', 'ATE5 (m)', True), ('t_err', 't_err (%)', True),
-                 ('r_err', 'r_err (deg/100m)', True), ('scale_cv', 'scale CV', True))   # key, header, lower is better
+                 ('r_err', 'r_err (deg/100m)', True), ('scale_cv', 'scale CV', True),
+                 ('moving_abs_rel', 'AbsRel, moving px', True), ('static_abs_rel', 'AbsRel, static px', True),
+                 ('moving_ate5', 'ATE5, moving snippets (m)', True), ('static_ate5', 'ATE5, static snippets (m)', True))
+                 # key, header, lower is better
 
-def run_record(out_dir, row: str, seed: int, takeoff: float = 0.75) -> dict:
-    """Helper: what the study reads from one run folder: the final test metrics (`mean` over the test sequences, plus
-    `scale_cv` = ratio_std / ratio_mean, the spread of the per-frame median-scaling ratio: depth scale consistency along a
-    sequence), the untrained AbsRel, `took_off` (final AbsRel < `takeoff` x untrained), the AbsRel curve
-    [(step, AbsRel)], the updates per network and the wall time; `status` 'ok', 'diverged' or 'missing'."""
+def flat_metrics(res: dict) -> dict:
+    """Helper: the numbers the study reads from one `evaluate.run_evaluation` result (results.json): the depth metrics
+    of the first cap (`depth`, mean over the test frames) with `scale_cv` = ratio_std / ratio_mean (the spread of the
+    per-frame median-scaling ratio: depth scale consistency along a sequence), the pose errors averaged over the test
+    sequences, the moving / static split (`evaluate.MOVING_KEYS`, where the data has masks) and `per_sequence`
+    {sequence: ate3_mean, ate3_std, ate5_mean, ate5_std} (Table II)."""
+    out = dict(next(iter(res['depth'].values()))) if res.get('depth') else {}
+    if out.get('ratio_mean'): out['scale_cv'] = out['ratio_std'] / out['ratio_mean']
+    mean = (res.get('test') or {}).get('mean') or {}
+    out.update({k: mean[k] for k in evaluate.MOVING_KEYS if k in mean})
+    pose = res.get('pose') or {}
+    for k in evaluate.POSE_KEYS:
+        vals = [v[k] for v in pose.values() if v.get(k) is not None]
+        if vals: out[k] = float(np.mean(vals))
+    out['per_sequence'] = {s: {k: v.get(k) for k in ('ate3_mean', 'ate3_std', 'ate5_mean', 'ate5_std')} for s, v in pose.items()}
+    return out
+
+def _results(folder):
+    "Helper: `folder/eval_study/results.json` as a dict, or None."
+    try: return json.loads((Path(folder) / 'eval_study' / 'results.json').read_text())
+    except (OSError, json.JSONDecodeError): return None
+
+def run_record(out_dir, row: str, seed: int, takeoff: float = 0.75, untrained_dir=None) -> dict:
+    """Helper: what the study reads from one run folder: `metrics` (`flat_metrics` of the whole-test evaluation
+    `RUN/eval_study`, see `finish_run`), `untrained_abs_rel` (the same evaluation of the networks the run started from,
+    in `untrained_dir`), `took_off` (final AbsRel < `takeoff` x untrained), the per-epoch AbsRel curve [(step, AbsRel)]
+    from metrics.json, the updates per network and the wall time; `status` 'ok', 'diverged' or 'missing' (not finished,
+    or not yet evaluated by `finish_run`)."""
     out_dir = Path(out_dir)
     rec = dict(row=row, seed=seed, path=str(out_dir), status='missing', metrics={}, curve=[], took_off=False)
     if (out_dir / 'diverged.json').exists(): rec['status'] = 'diverged'; return rec
     try: m = json.loads((out_dir / 'metrics.json').read_text())
     except (OSError, json.JSONDecodeError): return rec
-    if 'final' not in m: return rec
+    final, start = _results(out_dir), _results(untrained_dir) if untrained_dir is not None else None
+    if 'final' not in m or final is None: return rec
     hist = [h for h in m['history'] if 'test' in h]
-    final = dict(m['final']['mean'])
-    final['scale_cv'] = final['ratio_std'] / final['ratio_mean'] if final.get('ratio_mean') else None
     steps = hist[-1]['step'] if hist else 0
     try: updates = updates_per_network(validate(m['config']), steps)      # the steps this run made
     except (ValueError, TypeError): updates = None           # a run of an older version with settings this one lacks
-    untrained = hist[0]['test']['mean']['abs_rel'] if hist and hist[0].get('step') == 0 else None
-    rec.update(status='ok', metrics={k: final.get(k) for k, _, _ in STUDY_METRICS}, untrained_abs_rel=untrained,
-               took_off=untrained is not None and final['abs_rel'] < takeoff * untrained,
-               curve=[(h['step'], h['test']['mean']['abs_rel']) for h in hist], updates=updates,
-               steps=steps, seconds=sum(h.get('seconds', 0.) for h in m['history']))
+    metrics = flat_metrics(final)
+    untrained = flat_metrics(start).get('abs_rel') if start else None
+    rec.update(status='ok', metrics={k: metrics.get(k) for k, _, _ in STUDY_METRICS}, per_sequence=metrics['per_sequence'],
+               untrained_abs_rel=untrained, took_off=untrained is not None and metrics['abs_rel'] < takeoff * untrained,
+               curve=[(h['step'], h['test']['mean']['abs_rel']) for h in hist if 'abs_rel' in h['test']['mean']],
+               updates=updates, steps=steps, seconds=sum(h.get('seconds', 0.) for h in m['history']),
+               trajectories=final.get('trajectories', {}))
     return rec
 
 def collect_study(study_dir, rows, seeds, takeoff: float = 0.75) -> list:
     "`run_record` of every row and seed of the study folder (missing runs included, with status 'missing')."
-    return [run_record(run_folder(study_dir, r, s), r, s, takeoff) for r in rows for s in seeds]
+    return [run_record(run_folder(study_dir, r, s), r, s, takeoff, untrained_folder(study_dir, s)) for r in rows for s in seeds]
+
 
 # %% ../nbs/21_study.ipynb #4d71f287
 def t975(df: int) -> float:
@@ -187,6 +274,9 @@ def study_summary(records: list, rows) -> dict:
             vals = {x['seed']: x['metrics'].get(key) for x in ok}
             d = paired_delta(vals, {s: m.get(key) for s, m in base.items()}) if r != 'baseline' and base else None
             e['metrics'][key] = dict(**mean_ci(vals.values()), delta=d, verdict=verdict(d, lower) if d else None)
+        seqs = sorted({q for x in ok for q in x.get('per_sequence', {})})
+        e['per_sequence'] = {q: {k: mean_ci([x['per_sequence'][q][k] for x in ok if q in x.get('per_sequence', {})])
+                                 for k in ('ate3_mean', 'ate5_mean')} for q in seqs}
         pr = PAPER_ROW.get(r, r)
         if r != 'baseline' and pr in paper:
             rel = paper[pr]['abs_rel'] / paper['baseline']['abs_rel'] - 1
@@ -207,10 +297,12 @@ def _signed(m: dict, nd: int = 3) -> str:
 
 def summary_tables(summary: dict) -> dict:
     """Helper: the report's tables as lists of rows (header first): 'table3' (depth, Δ vs baseline, verdict, the
-    paper's Δ) and 'mechanism' (the quantities each term is meant to move, and take-off)."""
+    paper's Δ), 'table2' (snippet ATE per test sequence), 'mechanism' (the quantities each term is meant to move) and
+    'moving' (moving-object pixels and snippets against static ones)."""
     t3 = [['row', 'took off', 'updates (depth/pose)', 'AbsRel', 'Δ AbsRel vs baseline (paired)', 'verdict', 'paper Δ (Table III)',
            'seeds for the paper Δ', 'SqRel', 'RMSE', 'd1']]
-    mech = [['row', 'ATE3 (m)', 'ATE5 (m)', 't_err (%)', 'r_err (deg/100m)', 'scale CV', 'Δ scale CV (paired)', 'verdict']]
+    mech = [['row', 'ATE3 (m)', 'ATE5 (m)', 'Δ ATE5 (paired)', 'verdict', 't_err (%)', 'r_err (deg/100m)', 'scale CV',
+             'Δ scale CV (paired)', 'verdict']]
     for e in summary['rows']:
         m, p = e['metrics'], e.get('paper')
         upd = f"{e['updates']['depth']}/{e['updates']['pose']}" if e['updates'] else '-'
@@ -219,15 +311,32 @@ def summary_tables(summary: dict) -> dict:
                    f"{100 * p['rel']:+.1f} % ({p['row']})" if p else '-',
                    (str(p['seeds_needed']) if p['seeds_needed'] else '-') if p else '-',
                    _pm(m['sq_rel']), _pm(m['rmse']), _pm(m['a1'])])
-        mech.append([e['row'], _pm(m['ate3_mean']), _pm(m['ate5_mean']), _pm(m['t_err'], 2), _pm(m['r_err'], 2),
+        mech.append([e['row'], _pm(m['ate3_mean'], 4), _pm(m['ate5_mean'], 4), _signed(m['ate5_mean']['delta'], 4),
+                     m['ate5_mean']['verdict'] or '-', _pm(m['t_err'], 2), _pm(m['r_err'], 2),
                      _pm(m['scale_cv']), _signed(m['scale_cv']['delta']), m['scale_cv']['verdict'] or '-'])
-    return dict(table3=t3, mechanism=mech)
+    seqs = sorted({q for e in summary['rows'] for q in e.get('per_sequence', {})})
+    t2 = [['row'] + [f'seq {q} ATE{n} (m)' for q in seqs for n in (3, 5)]]
+    mov = [['row', 'AbsRel, moving px', 'AbsRel, static px', 'Δ moving AbsRel (paired)', 'verdict',
+            'ATE5, moving snippets (m)', 'ATE5, static snippets (m)', 'Δ moving ATE5 (paired)', 'verdict']]
+    for e in summary['rows']:
+        ps, m = e.get('per_sequence', {}), e['metrics']
+        t2.append([e['row']] + [_pm(ps.get(q, {}).get(f'ate{n}_mean'), 4) for q in seqs for n in (3, 5)])
+        mov.append([e['row'], _pm(m['moving_abs_rel']), _pm(m['static_abs_rel']), _signed(m['moving_abs_rel']['delta']),
+                    m['moving_abs_rel']['verdict'] or '-', _pm(m['moving_ate5'], 4), _pm(m['static_ate5'], 4),
+                    _signed(m['moving_ate5']['delta'], 4), m['moving_ate5']['verdict'] or '-'])
+    return dict(table3=t3, table2=t2, mechanism=mech, moving=mov)
 
 def markdown_table(rows: list) -> str:
     "Helper: a GitHub markdown table from a header row and body rows."
     return '\n'.join(['| ' + ' | '.join(rows[0]) + ' |', '|' + '---|' * len(rows[0])] + ['| ' + ' | '.join(r) + ' |' for r in rows[1:]])
 
 # %% ../nbs/21_study.ipynb #ef0d68f0
+def _png(fig) -> bytes:
+    "Helper: a matplotlib figure as PNG bytes (the figure is closed)."
+    import matplotlib.pyplot as plt
+    buf = io.BytesIO(); fig.savefig(buf, format='png'); plt.close(fig)
+    return buf.getvalue()
+
 def curve_figure(records: list, rows) -> bytes:
     """PNG bytes: test AbsRel against training step, one line per row (mean over its seeds) with a band from the lowest
     to the highest seed; runs that are not finished are left out."""
@@ -235,7 +344,7 @@ def curve_figure(records: list, rows) -> bytes:
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=110)
     for r in rows:
-        curves = [dict(x['curve']) for x in records if x['row'] == r and x['status'] == 'ok']
+        curves = [dict(x['curve']) for x in records if x['row'] == r and x['status'] == 'ok' and x['curve']]
         if not curves: continue
         steps = sorted(set.intersection(*(set(c) for c in curves)))
         vals = np.array([[c[s] for s in steps] for c in curves])
@@ -243,8 +352,85 @@ def curve_figure(records: list, rows) -> bytes:
         if len(curves) > 1: ax.fill_between(steps, vals.min(0), vals.max(0), alpha=0.15)
     ax.set_xlabel('training step'); ax.set_ylabel('test AbsRel (lower is better)'); ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=2); fig.tight_layout()
-    buf = io.BytesIO(); fig.savefig(buf, format='png'); plt.close(fig)
-    return buf.getvalue()
+    return _png(fig)
+
+def _first_ok(records: list, row: str):
+    "Helper: the record of `row`'s lowest finished seed, or None."
+    ok = sorted((x for x in records if x['row'] == row and x['status'] == 'ok'), key=lambda x: x['seed'])
+    return ok[0] if ok else None
+
+def depth_figure(records: list, rows, n: int = 2, device='cpu') -> bytes | None:
+    """PNG bytes: `n` test images (for the embedded benchmark, of its last test sequence, the one with moving cars), their
+    GT and the depth of each row's lowest finished seed (`RUN/checkpoints/last.pt`), all as inverse depth on one colour
+    scale per column (the GT's 2-98 % range, after median scaling of the prediction). None without a finished run."""
+    import matplotlib; matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    runs = [(r, _first_ok(records, r)) for r in rows]; runs = [(r, x) for r, x in runs if x is not None]
+    if not runs: return None
+    meta = _results(runs[0][1]['path'])['meta']
+    seqs = None
+    if meta['dataset'] == 'synthetic': seqs = evaluate._sequence_names(meta['data_path'])[-1:]
+    samples = evaluate.sample_inputs(meta['dataset'], meta['data_path'], meta['height'], meta['width'], n + 2, seqs)[1:-1][:n]
+    preds = {}
+    for r, x in runs:
+        dn, _, m = load_models(Path(x['path']) / 'checkpoints' / 'last.pt', device)
+        imgs = torch.stack([s['image'] for s in samples]).to(next(dn.parameters()).device)
+        preds[r] = evaluate.predict_depth_batch(dn, imgs, False, m['min_depth'], m['max_depth'])[:, 0].cpu().numpy()
+    fig, axes = plt.subplots(2 + len(runs), len(samples), figsize=(4.2 * len(samples), 1.35 * (2 + len(runs))), dpi=100,
+                             squeeze=False)
+    for j, s in enumerate(samples):
+        gt = s['gt']
+        inv = np.where(gt > 0, 1 / np.maximum(gt, 1e-3), np.nan) if gt is not None else None
+        lo, hi = (np.nanpercentile(inv, 2), np.nanpercentile(inv, 98)) if inv is not None else (None, None)
+        axes[0, j].imshow(s['image'].permute(1, 2, 0).numpy()); axes[0, j].set_title(s['name'], fontsize=8)
+        if inv is not None: axes[1, j].imshow(inv, cmap='magma', vmin=lo, vmax=hi)
+        for i, (r, _) in enumerate(runs):
+            d = preds[r][j]
+            if gt is not None:                          # median scaling to the GT, as the evaluation does
+                g = evaluate.resize_depth(d, *gt.shape); v = gt > 0; d = g * np.median(gt[v]) / np.median(g[v])
+            axes[2 + i, j].imshow(1 / d, cmap='magma', vmin=lo, vmax=hi)
+    labels = ['image', 'ground truth'] + [f'{r} (seed {x["seed"]})' for r, x in runs]
+    for i, lab in enumerate(labels):
+        for j in range(len(samples)): axes[i, j].set_xticks([]); axes[i, j].set_yticks([])
+        axes[i, 0].set_ylabel(lab, fontsize=7, rotation=0, ha='right', va='center')
+    fig.tight_layout()
+    return _png(fig)
+
+def trajectory_figure(records: list, rows) -> bytes | None:
+    """PNG bytes: top view (x, z) of each test sequence: the GT camera path and the path of each row's lowest finished seed,
+    aligned to the GT by a similarity transform (`evaluation.align_sim3`: monocular poses have no scale). None without
+    trajectories."""
+    import matplotlib; matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    runs = [(r, _first_ok(records, r)) for r in rows]; runs = [(r, x) for r, x in runs if x is not None and x.get('trajectories')]
+    if not runs: return None
+    seqs = list(runs[0][1]['trajectories'])
+    fig, axes = plt.subplots(1, len(seqs), figsize=(5.5 * len(seqs), 5), dpi=100, squeeze=False)
+    for ax, q in zip(axes[0], seqs):
+        gt = np.array(runs[0][1]['trajectories'][q]['gt']); gt = gt - gt[0]
+        ax.plot(gt[:, 0], gt[:, 2], 'k-', lw=2.5, label='ground truth')
+        for r, x in runs:
+            p = np.array(x['trajectories'][q]['pred'])
+            s, R, t = evaluation.align_sim3(p, gt)
+            a = s * p @ R.T + t
+            ax.plot(a[:, 0], a[:, 2], lw=1, label=r)
+        ax.set_title(f'sequence {q} (predictions aligned by Sim(3))', fontsize=9); ax.set_xlabel('x (m)'); ax.set_ylabel('z (m)')
+        ax.axis('equal'); ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    return _png(fig)
+
+def cost_table(bench_dir=None):
+    """Helper: `(sentence, table rows)` from `benchmarks/step_time.json` and the first line of `step_time.md` (the command
+    that wrote them), or None when the files are not there (an installed package has no benchmarks folder)."""
+    b = Path(bench_dir) if bench_dir is not None else Path(training.__file__).resolve().parents[1] / 'benchmarks'
+    try: d, head = json.loads((b / 'step_time.json').read_text()), (b / 'step_time.md').read_text().splitlines()[0]
+    except (OSError, ValueError, IndexError): return None
+    t = [['preset', 's/step', 'depth step (s)', 'pose step (s)', 'x baseline']]
+    for name, v in d['presets'].items():
+        f = lambda k: f"{v[k]:.3f}" if v.get(k) is not None else '-'
+        t.append([name, f('median_s'), f('median_depth_step_s'), f('median_pose_step_s'), f('relative_to_baseline')])
+    return head, t
 
 def _html_table(rows: list) -> str:
     esc = html.escape
@@ -252,10 +438,10 @@ def _html_table(rows: list) -> str:
     body = ''.join('<tr>' + ''.join(f'<td>{esc(c)}</td>' for c in r) + '</tr>' for r in rows[1:])
     return f'<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
 
-_CSS = """body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}
+_CSS = """body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:1400px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}
 table{border-collapse:collapse;margin:1em 0;font-size:0.9em}th,td{border:1px solid #ccc;padding:4px 8px;text-align:right}
 th{background:#f3f3f3}td{white-space:nowrap}td:first-child,th:first-child{text-align:left}code,pre{background:#f6f6f6;font-size:0.9em}
-pre{padding:0.6em;overflow-x:auto}img{max-width:100%}.note{background:#fff8e1;border-left:4px solid #f0b400;padding:0.5em 1em}"""
+pre{padding:0.6em;overflow-x:auto;white-space:pre-wrap}img{max-width:100%}.wide{overflow-x:auto}"""
 
 def environment() -> dict:
     "Helper: what produced the report: commit (with '+dirty' when the tree differs), torch, python, CPU threads, GPU."
@@ -268,68 +454,123 @@ def environment() -> dict:
     return dict(commit=commit, torch=torch.__version__, python=platform.python_version(), machine=platform.machine(),
                 cpu_threads=torch.get_num_threads(), gpu=torch.cuda.get_device_name(0) if torch.cuda.is_available() else None)
 
-def report_sections(summary: dict, env: dict, command: str, rows, seeds, takeoff: float = 0.75) -> list:
+def findings(summary: dict, takeoff: float = 0.75) -> list:
+    """Helper: the study's plain statements, from `summary` only: take-off per row, the rows whose AbsRel change is
+    resolved, and for the others how many paired seeds the paper's effect would need at this spread."""
+    rows = summary['rows']
+    out = ['Took off (final AbsRel < ' + f'{takeoff:g} x untrained): ' + ', '.join(f"{e['row']} {e['took_off']}/{e['n']}" for e in rows) + '.']
+    res = [f"{e['row']} ({e['metrics']['abs_rel']['verdict']})" for e in rows if e['metrics']['abs_rel']['verdict'] in ('better', 'worse')]
+    out.append('AbsRel against baseline, resolved at this budget: ' + (', '.join(res) if res else 'none') + '.')
+    unres = [e for e in rows if e['row'] != 'baseline' and e['metrics']['abs_rel']['verdict'] == 'not resolved']
+    seen, blind = [], []          # an effect of the paper's size would have been resolved with these seeds / would need more
+    for e in unres:
+        d, p = e['metrics']['abs_rel']['delta'], e.get('paper')
+        txt = f"{e['row']} (Δ {_signed(d)}"
+        if p and p['seeds_needed'] and d and p['seeds_needed'] <= d['n']: seen.append(txt + f", paper {100 * p['rel']:+.1f} %)")
+        else:
+            need = (f"{p['seeds_needed']} paired seeds" if p['seeds_needed'] else 'more seeds than can be estimated') if p else None
+            blind.append(txt + (f"; the paper's {100 * p['rel']:+.1f} % would need {need})" if p else ')'))
+    if seen: out.append('Not resolved although an AbsRel change of the paper\'s relative size would have been, with these seeds: '
+                        + '; '.join(seen) + '. At this budget these rows do not show the paper\'s effect.')
+    if blind: out.append('Not resolved, and too few seeds to resolve the paper\'s effect size: ' + '; '.join(blind)
+                         + '. These rows cannot confirm or refute the paper at this budget.')
+    return out
+
+def report_sections(summary: dict, env: dict, command: str, rows, seeds, takeoff: float = 0.75, cost=None) -> list:
     """Helper: the report once, as `(kind, content)` pairs that `study_markdown` and `study_html` both render: 'h1', 'h2',
-    'p' (text with `code` and *emphasis*), 'table' (rows of `summary_tables`), 'figure' and 'pre'."""
+    'p' (text with `code` and *emphasis*), 'table' (rows of `summary_tables`), 'figure' ((key, title)) and 'pre'."""
     t = summary_tables(summary)
     gpu = f", GPU {env['gpu']}" if env['gpu'] else ', no GPU'
-    return [('h1', 'depthpose_nb study report'),
-            ('p', f"Rows {', '.join(rows)}; seeds {' '.join(map(str, seeds))}. Environment: commit `{env['commit']}`, "
-                  f"torch {env['torch']}, python {env['python']}, {env['cpu_threads']} CPU threads{gpu}."),
-            ('h2', 'Depth (Table III analog)'),
-            ('p', 'Mean ± 95 % confidence half-width over seeds (Student t). Δ: per-seed difference from `baseline` (same seed: '
-                  'same data order and initialisation), mean ± 95 % half-width; verdict: *better* or *worse* when that interval '
-                  'excludes 0, else *not resolved*. "Seeds for the paper Δ": paired seeds an AbsRel change of the paper\'s '
-                  f'relative size would need at this study\'s spread. Took off: final AbsRel below {takeoff:g} × the untrained '
-                  'networks\'.'),
-            ('table', t['table3']),
-            ('h2', 'What each term is meant to move'),
-            ('p', 'Pose (L_ep): 3- and 5-frame ATE, t_err, r_err. Depth scale consistency along a sequence (L_3D): scale CV, '
-                  'the spread (std / mean) of the per-frame median-scaling ratio. Lower is better for all.'),
-            ('table', t['mechanism']),
-            ('figure', 'Test AbsRel during training'),
-            ('h2', 'How to reproduce'), ('pre', command)]
+    p2 = {r['method']: r for r in PAPER_TABLES['II']}
+    paper2 = '; '.join(f"{m} {p2[m]['seq09'][0]:.3f} ± {p2[m]['seq09'][1]:.3f} / {p2[m]['seq10'][0]:.3f} ± {p2[m]['seq10'][1]:.3f} "
+                       f"({p2[m]['frames']} frames)" for m in ('Monodepth2[11]', 'Ours') if m in p2)
+    out = [('h1', 'depthpose_nb study report'),
+           ('p', f"Rows {', '.join(rows)}; seeds {' '.join(map(str, seeds))}. Environment: commit `{env['commit']}`, "
+                 f"torch {env['torch']}, python {env['python']}, {env['cpu_threads']} CPU threads{gpu}."),
+           ('h2', 'Findings')] + [('p', x) for x in findings(summary, takeoff)] + [
+           ('h2', 'Depth (Table III analog)'),
+           ('p', 'Mean ± 95 % confidence half-width over seeds (Student t), each run evaluated on the whole test set. Δ: '
+                 'per-seed difference from `baseline` (same seed: same data order and initialisation), mean ± 95 % half-width; '
+                 'verdict: *better* or *worse* when that interval excludes 0, else *not resolved*. "Seeds for the paper Δ": '
+                 "paired seeds an AbsRel change of the paper's relative size would need at this study's spread. Took off: "
+                 f"final AbsRel below {takeoff:g} × that of the networks the run started from. Updates: optimisation steps "
+                 'that changed the depth / pose network.'),
+           ('table', t['table3']),
+           ('h2', 'Pose (Table II analog)'),
+           ('p', 'Snippet ATE (m) of 3 and 5 frames per test sequence: mean over seeds ± 95 % half-width of each run\'s mean '
+                 f"over snippets. The paper's Table II (KITTI 09 / 10, mean ± std over snippets; another scene and scale, so "
+                 f"not comparable in value): {paper2}."),
+           ('table', t['table2']),
+           ('h2', 'What each term is meant to move'),
+           ('p', 'Pose (L_ep): 3- and 5-frame ATE, t_err, r_err. Depth scale consistency along a sequence (L_3D): scale CV, '
+                 'the spread (std / mean) of the per-frame median-scaling ratio. Lower is better for all.'),
+           ('table', t['mechanism']),
+           ('h2', 'Moving objects (L_sub)'),
+           ('p', 'AbsRel on the pixels of independently moving cars and on the static pixels (each frame under its own '
+                 'median scaling, pooled over pixels), and the 5-frame ATE of snippets in which a moving car covers at least '
+                 '1 % of a frame against snippets with none; Δ and verdict against `baseline`, paired by seed. "-" where the '
+                 'test data has no moving-object masks.'),
+           ('table', t['moving']),
+           ('figure', ('abs_rel_vs_step', 'Test AbsRel during training (per-epoch evaluation; band: lowest to highest seed)')),
+           ('figure', ('depth_maps', 'Depth maps (inverse depth; lowest finished seed of each row)')),
+           ('figure', ('trajectories', 'Trajectories (lowest finished seed of each row)')),
+           ('h2', 'Cost')]
+    if cost: out += [('p', cost[0]), ('table', cost[1])]
+    else: out.append(('p', 'benchmarks/step_time.json not found: `python benchmarks/step_time.py` writes it.'))
+    return out + [('h2', 'How to reproduce'), ('pre', command)]
 
-def study_markdown(summary: dict, env: dict, command: str, rows, seeds, figure: str | None = None, takeoff: float = 0.75) -> str:
-    "The report as markdown (`report_sections`); `figure` is the path of the AbsRel figure, left out when None."
-    out = []
-    for kind, x in report_sections(summary, env, command, rows, seeds, takeoff):
+FIGURE_ALT = dict(abs_rel_vs_step='test AbsRel against training step, one line per row',
+                  depth_maps='test images, ground truth and predicted inverse depth of each row',
+                  trajectories='top view of the test trajectories: ground truth and each row')
+
+def study_markdown(summary: dict, env: dict, command: str, rows, seeds, figures: dict | None = None, takeoff: float = 0.75,
+                   cost=None) -> str:
+    "The report as markdown (`report_sections`); `figures` {key: file name beside report.md}; a figure without a file is left out."
+    out, figures = [], figures or {}
+    for kind, x in report_sections(summary, env, command, rows, seeds, takeoff, cost):
         if kind == 'figure':
-            if figure: out.append(f'## {x}\n\n![{x}]({figure})')
+            if x[0] in figures: out.append(f'## {x[1]}\n\n![{FIGURE_ALT[x[0]]}]({figures[x[0]]})')
         else: out.append({'h1': '# ' + str(x), 'h2': '## ' + str(x), 'p': x, 'pre': f'```\n{x}\n```'}.get(kind) or markdown_table(x))
-    return '\n\n'.join(out)
+    return '\n\n'.join(out) + '\n'
 
 def _inline_html(text: str) -> str:
     "Helper: `text` escaped for HTML, with `code` and *emphasis* as in markdown."
     t = html.escape(text, quote=False)
     return re.sub(r'\*([^*]+)\*', r'<em>\1</em>', re.sub(r'`([^`]+)`', r'<code>\1</code>', t))
 
-def study_html(summary: dict, env: dict, command: str, rows, seeds, figure_png: bytes | None, takeoff: float = 0.75) -> str:
-    """The report as one self-contained HTML page (`report_sections`): inline style, the figure as a data URI, no script
-    and nothing fetched from the network, so it reads offline."""
-    body = []
-    for kind, x in report_sections(summary, env, command, rows, seeds, takeoff):
+def study_html(summary: dict, env: dict, command: str, rows, seeds, figures: dict | None = None, takeoff: float = 0.75,
+               cost=None) -> str:
+    """The report as one self-contained HTML page (`report_sections`): inline style, the figures ({key: PNG bytes}) as
+    data URIs, no script and nothing fetched from the network, so it reads offline."""
+    body, figures = [], figures or {}
+    for kind, x in report_sections(summary, env, command, rows, seeds, takeoff, cost):
         if kind in ('h1', 'h2'): body.append(f'<{kind}>{html.escape(x)}</{kind}>')
         elif kind == 'p': body.append(f'<p>{_inline_html(x)}</p>')
         elif kind == 'pre': body.append(f'<pre>{html.escape(x)}</pre>')
-        elif kind == 'table': body.append(_html_table(x))
-        elif figure_png:
-            body.append(f'<h2>{html.escape(x)}</h2><img alt="test AbsRel against training step, one line per row" '
-                        f'src="data:image/png;base64,{base64.b64encode(figure_png).decode()}">')
+        elif kind == 'table': body.append(f'<div class="wide">{_html_table(x)}</div>')
+        elif x[0] in figures:
+            body.append(f'<h2>{html.escape(x[1])}</h2><img alt="{html.escape(FIGURE_ALT[x[0]])}" '
+                        f'src="data:image/png;base64,{base64.b64encode(figures[x[0]]).decode()}">')
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>depthpose_nb study report</title>'
             f'<style>{_CSS}</style></head><body>\n' + '\n'.join(body) + '\n</body></html>\n')
 
-def write_study_report(study_dir, rows, seeds, command: str, takeoff: float = 0.75) -> dict:
-    "Collect the study folder and write `report.json`, `report.md` (figure beside it) and `report.html`; returns their paths."
+def write_study_report(study_dir, rows, seeds, command: str, takeoff: float = 0.75, device='cpu') -> dict:
+    """Collect the study folder and write `report.json`, `report.md` (figures as PNG files beside it) and `report.html`;
+    returns their paths."""
     study_dir = Path(study_dir)
     records = collect_study(study_dir, rows, seeds, takeoff)
-    summary, env = study_summary(records, rows), environment()
-    png = curve_figure(records, rows) if any(r['status'] == 'ok' for r in records) else None
+    summary, env, cost = study_summary(records, rows), environment(), cost_table()
+    figs = {}
+    if any(r['status'] == 'ok' for r in records):
+        figs = dict(abs_rel_vs_step=curve_figure(records, rows), depth_maps=depth_figure(records, rows, device=device),
+                    trajectories=trajectory_figure(records, rows))
+        figs = {k: v for k, v in figs.items() if v}
+    for k, v in figs.items(): atomic_write(study_dir / f'{k}.png', v)
     paths = dict(json=study_dir / 'report.json', md=study_dir / 'report.md', html=study_dir / 'report.html')
-    if png: atomic_write(study_dir / 'abs_rel_vs_step.png', png)
     atomic_write(paths['json'], json.dumps(dict(environment=env, command=command, rows=list(rows), seeds=list(seeds),
-                                                summary=summary, runs=records), indent=1, default=str).encode())
-    atomic_write(paths['md'], study_markdown(summary, env, command, rows, seeds, 'abs_rel_vs_step.png' if png else None,
-                                             takeoff).encode())
-    atomic_write(paths['html'], study_html(summary, env, command, rows, seeds, png, takeoff).encode())
+                                                takeoff=takeoff, summary=summary, runs=records), indent=1, default=str).encode())
+    atomic_write(paths['md'], study_markdown(summary, env, command, rows, seeds, {k: f'{k}.png' for k in figs}, takeoff,
+                                             cost).encode())
+    atomic_write(paths['html'], study_html(summary, env, command, rows, seeds, figs, takeoff, cost).encode())
     return paths
+

@@ -227,7 +227,7 @@ def run_config_record(cfg: TrainConfig, device=None) -> dict:
 
 # %% ../nbs/13_training.ipynb #e2daf40b
 RUN_FOLDER_ENTRIES = ('config.json', 'metrics.json', 'log.jsonl', 'checkpoints', 'figures', 'summary.md', 'dry_run.json',
-                      'eval_test', 'run.lock')
+                      'eval_test', 'eval_study', 'run.lock')
 RESUME_MAY_DIFFER = ('epochs', 'progress', 'num_workers', 'log_every', 'ckpt_every_steps', 'resume', 'dry_run', 'out_dir',
                      'init_from', 'device')
 

@@ -18,7 +18,12 @@ def test_smoke_study_writes_a_self_contained_report(tmp_path, repo_root, venv_bi
     for row in ('baseline', 'full'):                                  # AbsRel, SqRel, RMSE, d1 of each row: mean ± interval
         cells = re.search(rf'<tr><td>{row}</td>(.*?)</tr>', table3).group(1)
         assert cells.count('±') >= 4, cells
-    assert 'data:image/png;base64,' in page
+    assert page.count('data:image/png;base64,') == 3                  # AbsRel curve, depth maps, trajectories
+    for section in ('Table III analog', 'Table II analog', 'Moving objects', 'Findings', 'Cost', 'How to reproduce'):
+        assert section in page, section
+    for run in rep['runs']:                                           # every run: whole-test numbers and a take-off decision
+        assert run['untrained_abs_rel'] > 0 and run['metrics']['moving_abs_rel'] is not None and set(run['per_sequence']) == {'09', '10'}
+        assert run['took_off'] == (run['metrics']['abs_rel'] < rep['takeoff'] * run['untrained_abs_rel'])
     assert not re.search(r'''(src|href)=["']?(https?:)?//''', page) and '<script' not in page and '@import' not in page
     # a rerun skips the finished runs and writes the same tables
     r2 = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
