@@ -171,8 +171,13 @@ def needs_pickle_message(path, err) -> str:
 
 def read_checkpoint(path) -> dict:
     """The one reader: the dict stored in a depthpose_nb checkpoint file, after every check; a clear error for anything
-    else. It loads with `torch.load(weights_only=True)`: tensors and plain Python values only, never code from the file."""
+    else. It loads with `torch.load(weights_only=True)`: tensors and plain Python values only, never code from the file.
+    A monodepth2 model folder (`encoder.pth`, `depth.pth`, ...) is read by `monodepth2.read_monodepth2_folder` into the
+    same dict (its `pose_net` is None when the folder has no pose files)."""
     path = Path(path)
+    if path.is_dir() and (path / 'encoder.pth').is_file():    # a monodepth2 model folder (22_monodepth2)
+        from depthpose_nb.monodepth2 import read_monodepth2_folder
+        return read_monodepth2_folder(path)
     if path.is_dir():
         found = sorted(str(p) for p in list(path.glob('*.pt')) + list(path.glob('checkpoints/*.pt')))
         raise ValueError(f"checkpoint {path} is a folder; pass a checkpoint file"
@@ -194,10 +199,11 @@ def read_checkpoint(path) -> dict:
     return state
 
 def _load_weights(path, state, depth_net, pose_net):
-    bad = non_finite_weights({n: state[n] for n in ('depth_net', 'pose_net')})
+    bad = non_finite_weights({n: state[n] for n in ('depth_net', 'pose_net') if state[n] is not None})
     if bad: raise ValueError(f"checkpoint {path} holds non-finite weights ({_names(bad)}): a run that diverged wrote it, or it "
                              "was damaged; use an earlier checkpoint of the run (RUN/checkpoints/epoch_NN.pt) or start afresh")
     for name, net in (('depth_net', depth_net), ('pose_net', pose_net)):
+        if state[name] is None: continue                      # a monodepth2 folder without pose files: depth only
         try: net.load_state_dict(state[name])
         except (RuntimeError, TypeError, AttributeError) as e:
             raise ValueError(f"checkpoint {path}: the {name} weights do not fit the architecture {state['architecture']} it "
@@ -208,9 +214,11 @@ def load_checkpoint(path, cfg: TrainConfig, depth_net, pose_net, optimizers: dic
     """Load `path` into the networks of a run with configuration `cfg` (and into `optimizers`/`schedulers` when given:
     resuming needs a `last.pt`); returns the checkpoint's dict. A checkpoint of another architecture is a clear error."""
     state = read_checkpoint(path)
-    if state['architecture'] != architecture(cfg):
+    keys = ARCHITECTURE_KEYS if state['pose_net'] is not None else ('depth_layers', 'num_scales')   # depth only: pose is the run's
+    if any(state['architecture'][k] != architecture(cfg)[k] for k in keys):
         raise ValueError(f"checkpoint {path} was trained with architecture {state['architecture']} but this run asks for "
-                         f"{architecture(cfg)}; use the same depth_layers/pose_net/num_scales, another out_dir, or resume=False")
+                         f"{architecture(cfg)}; use the same depth_layers/pose_net/num_scales (-p pose_net resnet for monodepth2 weights), "
+                         "another out_dir, or resume=False")
     _load_weights(path, state, depth_net, pose_net)
     if (optimizers or schedulers) and 'optimizers' not in state:
         raise ValueError(f"checkpoint {path} holds weights only (an epoch file); resuming needs RUN/checkpoints/last.pt")
@@ -253,7 +261,9 @@ def load_models(checkpoint_path, device='cpu', architecture: dict | None = None)
     """`(depth_net, pose_net, meta)` rebuilt from a depthpose_nb checkpoint (`last.pt` or `epoch_NN.pt`), in eval
     mode on `device` ('cpu', 'cuda', 'auto' or a torch.device). `architecture` (optional) must then match the file's.
     meta: path, kind ('last'|'epoch'), architecture, config (dict or None), config_source, epoch, step, height, width
-    (None when unknown), min_depth, max_depth (the disparity-to-depth range, m). Errors: FileNotFoundError for a missing
+    (None when unknown), min_depth, max_depth (the disparity-to-depth range, m), source ('depthpose_nb' or 'monodepth2').
+    A monodepth2 model folder loads too (`monodepth2.read_monodepth2_folder`); `pose_net` is None when it has no pose files.
+    Errors: FileNotFoundError for a missing
     file, ValueError for a file that is not a checkpoint or whose weights do not fit its architecture."""
     path = Path(checkpoint_path)
     state = read_checkpoint(path)
@@ -269,8 +279,10 @@ def load_models(checkpoint_path, device='cpu', architecture: dict | None = None)
     if epoch is None and path.stem.startswith('epoch_') and path.stem[6:].isdigit(): epoch = int(path.stem[6:])
     dev = resolve_device(device) if isinstance(device, str) else torch.device(device)
     dn.to(dev).eval(); pn.to(dev).eval()
+    if state['pose_net'] is None: pn = None                   # no pose weights in the file (a depth-only monodepth2 folder)
     meta = dict(path=str(path), kind='last' if 'optimizers' in state else 'epoch', architecture=dict(arch),
                 config=cfg or None, config_source=src, epoch=epoch, step=state.get('step'),
                 height=cfg.get('height'), width=cfg.get('width'),
-                min_depth=float(cfg.get('min_depth', 0.1)), max_depth=float(cfg.get('max_depth', 100.)))
+                min_depth=float(cfg.get('min_depth', 0.1)), max_depth=float(cfg.get('max_depth', 100.)),
+                source=state.get('source', 'depthpose_nb'))
     return dn, pn, meta

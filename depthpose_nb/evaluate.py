@@ -665,6 +665,9 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
     depth_net, pose_net, meta = load_models(checkpoint, dev)
     run, frames, own = meta['config'] or {}, 0, dataset is None
     if own:                                     # the run's own test sequences, as the training evaluated them
+        if meta.get('source') == 'monodepth2':
+            raise ValueError(f"{checkpoint} is a monodepth2 model folder, which has no test set of its own: pass --dataset "
+                             "and --data-path (e.g. --dataset kitti --data-path DIR for the Eigen split)")
         if not run:
             raise ValueError(f"checkpoint {checkpoint} records no run configuration (no config in it, no RUN/config.json); "
                              "pass --dataset and --data-path")
@@ -753,8 +756,9 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 def default_out_dir(checkpoint, dataset) -> Path:
-    "Helper: RUN/eval_DATASET for RUN/checkpoints/X.pt, else FOLDER/eval_DATASET beside the checkpoint."
+    "Helper: RUN/eval_DATASET for RUN/checkpoints/X.pt, FOLDER/eval_DATASET inside a monodepth2 folder, else beside the checkpoint."
     c = Path(checkpoint)
+    if c.is_dir(): return c / f'eval_{dataset or "test"}'
     return (c.parent.parent if c.parent.name == 'checkpoints' else c.parent) / f'eval_{dataset or "test"}'
 
 def main(argv=None) -> int:
