@@ -18,7 +18,7 @@ setup: $(VENV)/.installed
 
 train: setup
 	mkdir -p $(RUN)
-	$(VENV)/bin/papermill nbs/train.ipynb $(RUN)/train.ipynb -p ablation $(ABLATION) -p out_dir $(RUN)
+	$(VENV)/bin/papermill --log-output nbs/train.ipynb $(RUN)/train.ipynb -p ablation $(ABLATION) -p out_dir $(RUN)
 
 STUDY ?= runs/study
 SMOKE ?= 0

@@ -125,6 +125,7 @@ class TrainConfig:
     split: str | None = None             # kitti: training split list (default DATA/splits/eigen_zhou/train_files.txt)
     img_ext: str = '.png'                # kitti: '.png' or '.jpg' (after data_scripts/prepare_kitti_raw.py --jpeg)
     progress: bool = True
+    tensorboard: bool = True             # TensorBoard event files in out_dir/tensorboard (losses, lr, step time, test metrics, depth maps)
     log_every: int = 10                  # log.jsonl: one line (every term, motion_depth_stats) every N steps
     channels_last: bool = True           # networks in channels-last memory layout (the same function; faster convolutions on CPU)
     precision: str = 'fp32'              # 'fp32' | 'bf16': the networks run under bfloat16 autocast; losses and geometry stay float32

@@ -4,7 +4,7 @@
 
 # %% ../nbs/13_training.ipynb #e9544552
 from __future__ import annotations
-import contextlib, json, math, os, platform, random, tempfile, time
+import contextlib, json, math, os, platform, random, sys, tempfile, time
 from dataclasses import asdict
 from pathlib import Path
 import numpy as np
@@ -24,7 +24,8 @@ from .checkpoint import (CKPT_FORMAT, architecture, build_networks, set_rng_stat
 __all__ = ['ODOM_TRAIN', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'networks_to_train', 'step_plan', 'non_finite_gradients',
            'train_step', 'benchmark_settings', 'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head',
            'init_disparity_bias', 'build_models', 'run_config_record', 'check_out_dir', 'resume_differences',
-           'check_resume', 'trim_log', 'run_lock', 'divergence_message', 'batches_per_epoch', 'dry_run', 'train']
+           'check_resume', 'trim_log', 'run_lock', 'divergence_message', 'batches_per_epoch', 'dry_run',
+           'progress_interval', 'RunMonitor', 'train']
 
 # %% ../nbs/13_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -227,9 +228,9 @@ def run_config_record(cfg: TrainConfig, device=None) -> dict:
 
 # %% ../nbs/13_training.ipynb #e2daf40b
 RUN_FOLDER_ENTRIES = ('config.json', 'metrics.json', 'log.jsonl', 'checkpoints', 'figures', 'summary.md', 'dry_run.json',
-                      'eval_test', 'eval_study', 'run.lock')
+                      'eval_test', 'eval_study', 'tensorboard', 'run.lock')
 RESUME_MAY_DIFFER = ('epochs', 'progress', 'num_workers', 'log_every', 'ckpt_every_steps', 'resume', 'dry_run', 'out_dir',
-                     'init_from', 'device')
+                     'init_from', 'device', 'tensorboard')
 
 def check_out_dir(out_dir) -> Path:
     """Helper: `out_dir` as a Path, after refusing an empty name and an existing folder that is not a run folder (it holds
@@ -353,6 +354,50 @@ def dry_run(cfg: TrainConfig, steps: int = 3) -> dict:
           f"~{rep['est_epoch_minutes']:.1f} min/epoch on {device}")
     return rep
 
+# %% ../nbs/13_training.ipynb #9cda7fb0
+def progress_interval() -> float:
+    """Helper: seconds between progress-bar updates: tqdm's 0.1 on a terminal; 10 where the output is a stream that keeps
+    every update (a notebook kernel's, which `papermill --log-output` prints line by line, e.g. `make train`)."""
+    return 0.1 if getattr(sys.stderr, 'isatty', lambda: False)() else 10.
+
+class RunMonitor:
+    """TensorBoard event files of a run in `out/tensorboard` (nothing when `cfg.tensorboard` is False): `step` logs a
+    train_step record and the learning rates, `test` the means of an `evaluate` result and the depth of `n_images` test
+    frames (the first test sequence's, evenly spaced); `resume_step`: the step of the checkpoint a run resumes from."""
+    def __init__(self, cfg: TrainConfig, out, tests: dict | None = None, resume_step: int = 0, n_images: int = 3):
+        self.w, self.samples, self.cfg = None, [], cfg
+        if not cfg.tensorboard: return
+        from torch.utils.tensorboard import SummaryWriter
+        self.w = SummaryWriter(str(Path(out) / 'tensorboard'), purge_step=resume_step + 1 if resume_step else None)
+        if tests:
+            s, ds = next(iter(tests.items()))
+            idx = sorted(set(np.linspace(0, len(ds) - 1, min(n_images, len(ds))).round().astype(int).tolist()))
+            self.samples = [(f'{s}/{i:06d}', ds[i]['images'][0]) for i in idx]
+
+    def step(self, step: int, r: dict, optimizers: dict):
+        if self.w is None: return
+        for k, v in r.items():
+            if isinstance(v, float) and math.isfinite(v) and k != 'seconds': self.w.add_scalar(f'train/{k}', v, step)
+        if 'seconds' in r: self.w.add_scalar('time/step_seconds', r['seconds'], step)
+        for k, o in optimizers.items(): self.w.add_scalar(f'lr/{k}', o.param_groups[0]['lr'], step)
+
+    def test(self, step: int, res: dict, depth_net, device):
+        if self.w is None: return
+        for k, v in res.get('mean', {}).items():
+            if isinstance(v, (int, float)) and math.isfinite(v): self.w.add_scalar(f'test/{k}', v, step)
+        if self.samples:
+            from depthpose_nb.predict import colorize_depth
+            was = depth_net.training; depth_net.eval()
+            try:
+                for name, img in self.samples:
+                    d = predict_depth(depth_net, img[None].to(device), self.cfg.min_depth, self.cfg.max_depth)[0, 0]
+                    self.w.add_image(f'depth/{name}', colorize_depth(d.float().cpu().numpy()), step, dataformats='HWC')
+            finally: depth_net.train(was)
+        self.w.flush()
+
+    def close(self):
+        if self.w is not None: self.w.close()
+
 # %% ../nbs/13_training.ipynb #b3ab84c4
 def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
     """Train (or resume) the run `cfg.out_dir` and evaluate it; returns the metrics dict also written to metrics.json.
@@ -393,8 +438,10 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None) -> dict:
         trim_log(out / 'log.jsonl', step)                   # steps logged after this checkpoint are trained again
         print(f"resuming {last}: epoch {epoch0}, step {step}, batch {skip} of the epoch")
     _write_json(out / 'config.json', run_config_record(cfg, device))
+    mon = RunMonitor(cfg, out, tests, step)
     if not history and tests and cfg.eval_untrained:           # epoch 0: the untrained networks, the reference for "learns"
         history.append(dict(epoch=0, step=0, test=evaluate(depth_net, pose_net, tests, cfg, device, cfg.eval_frames)))
+        mon.test(0, history[-1]['test'], depth_net, device)
     n_batches = batches_per_epoch(cfg, len(train_ds))
     if n_batches == 0: raise ValueError(f"{len(train_ds)} training snippets < batch_size {cfg.batch_size}; lower batch_size")
     steps_done, log, epoch, pos, latest = 0, open(out / 'log.jsonl', 'a'), epoch0, skip, {}
@@ -406,7 +453,7 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None) -> dict:
                                                  num_workers=cfg.num_workers, drop_last=True)
             sums, counts, t0 = {}, {}, time.time()
             bar = tqdm(loader, total=n_batches - skip, desc=f'epoch {epoch + 1}/{cfg.epochs} [{cfg.ablation}]',
-                       disable=not cfg.progress, leave=False)
+                       disable=not cfg.progress, leave=False, mininterval=progress_interval())
             for b, batch in enumerate(bar, start=skip):
                 if cfg.lr_warmup_steps and step <= cfg.lr_warmup_steps:      # and once after it: back to the schedule
                     for o in optimizers.values():
@@ -421,9 +468,10 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None) -> dict:
                 step += 1; steps_done += 1; pos = b + 1
                 for k, v in r.items():
                     if isinstance(v, float): sums[k] = sums.get(k, 0.) + v; counts[k] = counts.get(k, 0) + 1
-                bar.set_postfix(loss=f"{r['loss']:.4f}", ph=f"{r['ph']:.4f}")
+                bar.set_postfix(loss=f"{r['loss']:.4f}", ph=f"{r['ph']:.4f}", refresh=False)
                 latest.update(r)                 # alternating steps compute different terms: log each one's latest value
-                if step % cfg.log_every == 0: log.write(json.dumps(dict(step=step, epoch=epoch, **latest)) + '\n'); log.flush()
+                if step % cfg.log_every == 0:
+                    log.write(json.dumps(dict(step=step, epoch=epoch, **latest)) + '\n'); log.flush(); mon.step(step, latest, optimizers)
                 if cfg.ckpt_every_steps and step % cfg.ckpt_every_steps == 0:
                     save_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers, epoch, step, b + 1, history, gen)
                 if max_steps and steps_done >= max_steps:
@@ -435,6 +483,7 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None) -> dict:
                        train={k: sums[k] / counts[k] for k in sums})
             if (epoch + 1) % cfg.eval_every == 0 or epoch + 1 == cfg.epochs:
                 rec['test'] = evaluate(depth_net, pose_net, tests, cfg, device, cfg.eval_frames)
+                mon.test(step, rec['test'], depth_net, device)
             history.append(rec)
             save_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers, epoch + 1, step, 0, history, gen)
             save_checkpoint(out / 'checkpoints' / f'epoch_{epoch + 1:02d}.pt', cfg, depth_net, pose_net, epoch=epoch + 1, step=step)
@@ -448,7 +497,7 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None) -> dict:
         print(f"interrupted: saved {last}; run again with the same out_dir to resume")
         raise
     finally:
-        log.close()
+        log.close(); mon.close()
     if not history or 'test' not in history[-1]:          # resumed a finished run: evaluate again
         history.append(dict(epoch=cfg.epochs, step=step, test=evaluate(depth_net, pose_net, tests, cfg, device, cfg.eval_frames)))
     result = dict(config=asdict(cfg), history=history, final=history[-1]['test'])
