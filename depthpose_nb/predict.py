@@ -188,7 +188,7 @@ def predict(checkpoint, inputs, out_dir, height: int | None = None, width: int |
             try: name, rgb, depth = next(gen)
             except StopIteration as e: poses = e.value; break
             if n == 0:
-                K, k_src = read_intrinsics(intrinsics, rgb.shape[1], rgb.shape[0]) if intrinsics or not rec['inputs'] else (K, k_src)
+                K, k_src = read_intrinsics(intrinsics, rgb.shape[1], rgb.shape[0])     # per input: its own size
                 entry.update(size=list(rgb.shape[:2]), intrinsics=K.tolist(), intrinsics_source=k_src)
             np.save(out / f'{name}_depth.npy', depth)
             col = colorize_depth(depth)
