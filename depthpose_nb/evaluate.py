@@ -733,7 +733,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='depthpose-eval', description=(
         "Evaluate a depthpose_nb checkpoint: KITTI Eigen depth (Table I), KITTI odometry pose (Table II), Make3D, or the "
         "synthetic benchmark. Writes results.json and results.md (tables laid out like the paper's) into --out."))
-    p.add_argument('--checkpoint', required=True, help='RUN/checkpoints/last.pt or RUN/checkpoints/epoch_NN.pt')
+    p.add_argument('--checkpoint', required=True, help='RUN/checkpoints/last.pt, RUN/checkpoints/epoch_NN.pt, or a monodepth2 model folder')
     p.add_argument('--dataset', default=None, choices=DATASETS,
                    help="which evaluation to run (default: the run's own test, as its training evaluated it)")
     p.add_argument('--data-path', default=None, help="dataset folder (synthetic root; prepare_kitti_raw --out DIR; "
