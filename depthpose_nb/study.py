@@ -515,6 +515,13 @@ def report_sections(summary: dict, env: dict, command: str, rows, seeds, takeoff
            ('figure', ('depth_maps', 'Depth maps (inverse depth; lowest finished seed of each row)')),
            ('figure', ('trajectories', 'Trajectories (lowest finished seed of each row)')),
            ('h2', 'Cost')]
+    runs = [['row', 'steps per run', 'updates (depth/pose)', 'runs', 'training time per run (s, mean)']] + [
+        [e['row'], str(e['steps'] or '-'), f"{e['updates']['depth']}/{e['updates']['pose']}" if e['updates'] else '-', str(e['n_ok']),
+         f"{e['seconds']:.0f}" if e['seconds'] is not None else '-'] for e in summary['rows']]
+    total = sum((e['seconds'] or 0) * e['n_ok'] for e in summary['rows'])
+    out += [('p', f"This study's runs: wall time of their epochs as metrics.json records it ({total:.0f} s in all), on the "
+                  "machine above and beside whatever else ran on it, so a speed comparison belongs to the step-time table below."),
+            ('table', runs)]
     if cost: out += [('p', cost[0]), ('table', cost[1])]
     else: out.append(('p', 'benchmarks/step_time.json not found: `python benchmarks/step_time.py` writes it.'))
     return out + [('h2', 'How to reproduce'), ('pre', command)]
