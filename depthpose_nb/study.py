@@ -273,7 +273,7 @@ def study_summary(records: list, rows) -> dict:
         for key, _, lower in STUDY_METRICS:
             vals = {x['seed']: x['metrics'].get(key) for x in ok}
             d = paired_delta(vals, {s: m.get(key) for s, m in base.items()}) if r != 'baseline' and base else None
-            e['metrics'][key] = dict(**mean_ci(vals.values()), delta=d, verdict=verdict(d, lower) if d else None)
+            e['metrics'][key] = dict(**mean_ci(vals.values()), delta=d, verdict=verdict(d, lower) if d and d['n'] else None)
         seqs = sorted({q for x in ok for q in x.get('per_sequence', {})})
         e['per_sequence'] = {q: {k: mean_ci([x['per_sequence'][q][k] for x in ok if q in x.get('per_sequence', {})])
                                  for k in ('ate3_mean', 'ate5_mean')} for q in seqs}
@@ -306,7 +306,8 @@ def summary_tables(summary: dict) -> dict:
     for e in summary['rows']:
         m, p = e['metrics'], e.get('paper')
         upd = f"{e['updates']['depth']}/{e['updates']['pose']}" if e['updates'] else '-'
-        t3.append([e['row'], f"{e['took_off']}/{e['n']}" + (f" ({e['diverged']} diverged)" if e['diverged'] else ''), upd,
+        t3.append([e['row'], f"{e['took_off']}/{e['n'] - e['missing']}" + (f" ({e['diverged']} diverged)" if e['diverged'] else '')
+                   + (f" ({e['missing']} not run)" if e['missing'] else ''), upd,
                    _pm(m['abs_rel']), _signed(m['abs_rel']['delta']), m['abs_rel']['verdict'] or '-',
                    f"{100 * p['rel']:+.1f} % ({p['row']})" if p else '-',
                    (str(p['seeds_needed']) if p['seeds_needed'] else '-') if p else '-',
@@ -458,7 +459,12 @@ def findings(summary: dict, takeoff: float = 0.75) -> list:
     """Helper: the study's plain statements, from `summary` only: take-off per row, the rows whose AbsRel change is
     resolved, and for the others how many paired seeds the paper's effect would need at this spread."""
     rows = summary['rows']
-    out = ['Took off (final AbsRel < ' + f'{takeoff:g} x untrained): ' + ', '.join(f"{e['row']} {e['took_off']}/{e['n']}" for e in rows) + '.']
+    out = ['Took off (final AbsRel < ' + f'{takeoff:g} x untrained): ' + ', '.join(
+        f"{e['row']} {e['took_off']}/{e['n'] - e['missing']}" for e in rows if e['n'] > e['missing']) + '.']
+    if any(e['missing'] for e in rows):
+        out.append('Not run (or not finished) yet: ' + ', '.join(f"{e['row']} ({e['missing']} of {e['n']} seeds)" for e in rows
+                                                                 if e['missing']) + '; running the study again completes them.')
+    rows = [e for e in rows if e['n_ok']]
     res = [f"{e['row']} ({e['metrics']['abs_rel']['verdict']})" for e in rows if e['metrics']['abs_rel']['verdict'] in ('better', 'worse')]
     out.append('AbsRel against baseline, resolved at this budget: ' + (', '.join(res) if res else 'none') + '.')
     unres = [e for e in rows if e['row'] != 'baseline' and e['metrics']['abs_rel']['verdict'] == 'not resolved']
@@ -483,7 +489,7 @@ def report_sections(summary: dict, env: dict, command: str, rows, seeds, takeoff
     gpu = f", GPU {env['gpu']}" if env['gpu'] else ', no GPU'
     p2 = {r['method']: r for r in PAPER_TABLES['II']}
     paper2 = '; '.join(f"{m} {p2[m]['seq09'][0]:.3f} ± {p2[m]['seq09'][1]:.3f} / {p2[m]['seq10'][0]:.3f} ± {p2[m]['seq10'][1]:.3f} "
-                       f"({p2[m]['frames']} frames)" for m in ('Monodepth2[11]', 'Ours') if m in p2)
+                       f"({p2[m]['frames']} frames)" for m in ('Monodepth2 [11]', 'Ours') if m in p2)
     out = [('h1', 'depthpose_nb study report'),
            ('p', f"Rows {', '.join(rows)}; seeds {' '.join(map(str, seeds))}. Environment: commit `{env['commit']}`, "
                  f"torch {env['torch']}, python {env['python']}, {env['cpu_threads']} CPU threads{gpu}."),
