@@ -4,7 +4,7 @@
 
 # %% ../nbs/23_predict.ipynb #4f67ee58
 from __future__ import annotations
-import argparse, json, os, sys, warnings
+import argparse, json, os, warnings
 from pathlib import Path
 import cv2
 import numpy as np

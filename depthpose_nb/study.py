@@ -14,7 +14,7 @@ from tqdm.auto import tqdm
 
 from . import training
 from .config import TrainConfig, validate, smoke_config, data_root
-from .checkpoint import save_checkpoint, load_models
+from .checkpoint import save_checkpoint, load_models, read_checkpoint
 from .training import step_plan
 from .losses import DivergenceError
 from .data import atomic_write
@@ -139,7 +139,7 @@ def evaluate_checkpoint(ckpt, dataset: str, data_path, out_dir, device: str = 'a
     (results.json, results.md, figures); the results already there are returned instead when they are of the same
     checkpoint step and dataset."""
     f = Path(out_dir) / 'results.json'
-    step = torch.load(ckpt, map_location='cpu', weights_only=True).get('step')
+    step = read_checkpoint(ckpt).get('step')                   # the one checked reader (a monodepth2 folder too)
     try:
         old = json.loads(f.read_text())
         if old['meta']['dataset'] == dataset and old['meta']['step'] == step and old['meta']['data_path'] == str(data_path):
