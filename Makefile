@@ -1,11 +1,12 @@
 # Two entry points, each installs what it needs (see README):
-#   make train   - the main job (papermill nbs/train.ipynb) on the embedded synthetic benchmark
+#   make train   - the main job (papermill nbs/train.ipynb) on the embedded synthetic benchmark; RUN=DIR, ABLATION=, ARGS=
 #   make report  - the seeded ablation study (papermill nbs/study.ipynb) and its HTML report; SMOKE=1, STUDY=DIR
 #   make docs    - execute every notebook and render an offline static site into _docs/ (local MathJax via npm)
 #   make test    - nbdev_test on every notebook (one pytest case each) + the pytest suite
 VENV ?= .venv
 ABLATION ?= full
 RUN ?= runs/default
+ARGS ?=                # more papermill parameters, e.g. ARGS="-p dataset folder -p data_path my_videos"
 
 $(VENV)/.installed: settings.ini setup.py
 	python3 -m venv $(VENV)
@@ -18,7 +19,7 @@ setup: $(VENV)/.installed
 
 train: setup
 	mkdir -p $(RUN)
-	$(VENV)/bin/papermill --log-output nbs/train.ipynb $(RUN)/train.ipynb -p ablation $(ABLATION) -p out_dir $(RUN)
+	$(VENV)/bin/papermill --log-output nbs/train.ipynb $(RUN)/train.ipynb -p ablation $(ABLATION) -p out_dir $(RUN) $(ARGS)
 
 STUDY ?= runs/study
 SMOKE ?= 0

@@ -63,7 +63,7 @@ def get_ablation(name: str) -> Ablation:
     return ABLATIONS[name]
 
 # %% ../nbs/10_config.ipynb #6521dc5d
-DATASETS = ('synthetic', 'kitti', 'kitti_odom', 'cityscapes')   # real-data layouts: see 14_kitti and data_scripts/
+DATASETS = ('synthetic', 'kitti', 'kitti_odom', 'cityscapes', 'folder')   # real-data layouts: 14_kitti, data_scripts/; folder: 25_folder
 POLICIES = ('joint', 'alternate')
 SCHEDULES = ('step', 'k_steps', 'epoch')
 
@@ -124,6 +124,8 @@ class TrainConfig:
     init_from: str | None = None         # checkpoint whose weights start the run (e.g. Cityscapes pre-training: CS+K)
     split: str | None = None             # kitti: training split list (default DATA/splits/eigen_zhou/train_files.txt)
     img_ext: str = '.png'                # kitti: '.png' or '.jpg' (after data_scripts/prepare_kitti_raw.py --jpeg)
+    intrinsics: str | None = None        # folder: 'fx,fy,cx,cy' (pixels of the videos' frames) or a KITTI calib file; None: KITTI's normalised
+    static_threshold: float = 0.02       # folder: keep a frame that differs from the last kept one by >= this (mean grey level in [0, 1])
     progress: bool = True
     tensorboard: bool = True             # TensorBoard event files in out_dir/tensorboard (losses, lr, step time, test metrics, depth maps)
     log_every: int = 10                  # log.jsonl: one line (every term, motion_depth_stats) every N steps
@@ -174,6 +176,7 @@ def validate(cfg: TrainConfig | dict) -> TrainConfig:
         if getattr(c, name) < 0: raise ValueError(f"{name} must be >= 0, got {getattr(c, name)}")
     if not (0 < c.min_depth < c.max_depth): raise ValueError(f"need 0 < min_depth < max_depth, got {c.min_depth}, {c.max_depth}")
     if not c.lr > 0: raise ValueError(f"lr must be > 0, got {c.lr}")
+    if not 0 <= c.static_threshold < 1: raise ValueError(f"static_threshold must lie in [0, 1), got {c.static_threshold}")
     if c.lr_warmup_steps < 0: raise ValueError(f"lr_warmup_steps must be >= 0, got {c.lr_warmup_steps}")
     if not (c.pose_init_gain >= 0 and math.isfinite(c.pose_init_gain)):
         raise ValueError(f"pose_init_gain must be a finite number >= 0, got {c.pose_init_gain}")

@@ -175,8 +175,8 @@ class OdometrySnippets(Dataset):
     "Helper (data): three-frame snippets `[t, t-1, t+1]` from KITTI-odometry-layout sequences (see the table above)."
     def __init__(self, root, sequences, height: int, width: int, frame_ids=(0, -1, 1), augment: bool = False,
                  seed: int = 0, gt_resolution: str = 'native', p_flip: float = 0.5, p_jitter: float = 0.5,
-                 jitter=(0.2, 0.2, 0.2, 0.1)):
-        self.root = Path(root)
+                 jitter=(0.2, 0.2, 0.2, 0.1), require_poses: bool = True):
+        self.root, self.require_poses = Path(root), bool(require_poses)
         if not self.root.is_dir(): raise _missing(self.root, "dataset root folder")
         if isinstance(sequences, (str, int)): sequences = [sequences]
         self.sequences = [_seq_name(s) for s in sequences]
@@ -197,6 +197,7 @@ class OdometrySnippets(Dataset):
         self.info = {s: self._load_sequence(s) for s in self.sequences}
         self.has_depth = all(i['has_depth'] for i in self.info.values())
         self.has_moving = all(i['has_moving'] for i in self.info.values())
+        self.has_poses = all(i['poses'] is not None for i in self.info.values())
         lo, hi = min(self.frame_ids), max(self.frame_ids)
         self.items = [(s, t) for s in self.sequences for t in range(max(0, -lo), self.info[s]['n'] - max(0, hi))]
         if not self.items:
@@ -210,14 +211,15 @@ class OdometrySnippets(Dataset):
             raise ValueError(f"{sdir/'calib.txt'}: needs a line 'P2: 12 numbers' (projection matrix of image_2); regenerate it")
         P2 = calib['P2'].reshape(3, 4); K = P2[:, :3].copy()
         T_c_0 = np.eye(4); T_c_0[:3, 3] = np.linalg.solve(K, P2[:, 3])   # camera-2 offset from the pose camera
-        poses = read_kitti_poses(self.root / 'poses' / f'{s}.txt')
-        n, idir = len(poses), sdir / 'image_2'
+        pose_file, idir = self.root / 'poses' / f'{s}.txt', sdir / 'image_2'
         if not idir.is_dir(): raise _missing(idir, "image folder")
+        n_png = len(list(idir.glob('*.png')))
+        poses = read_kitti_poses(pose_file) if self.require_poses or pose_file.is_file() else None
+        n, counted = (len(poses), f"the pose file has {len(poses)} poses") if poses is not None else (n_png, f"{n_png} PNGs")
         for t in range(n):
             if not (idir / f'{t:06d}.png').is_file():
-                raise _missing(idir / f'{t:06d}.png', f"frame {t} of sequence {s} (the pose file has {n} poses)")
-        n_png = len(list(idir.glob('*.png')))
-        if n_png != n:
+                raise _missing(idir / f'{t:06d}.png', f"frame {t} of sequence {s} ({counted})")
+        if poses is not None and n_png != n:
             raise ValueError(f"{idir} has {n_png} PNGs but {self.root/'poses'/f'{s}.txt'} has {n} poses; regenerate the sequence")
         H0, W0 = read_image(idir / '000000.png').shape[:2]
         return dict(dir=sdir, K=K, T_c_0=T_c_0, poses=poses, n=n, size=(H0, W0),
@@ -256,19 +258,20 @@ class OdometrySnippets(Dataset):
         imgs = np.stack([self._frame(s, t + f) for f in self.frame_ids])            # (F,H,W,3)
         (H0, W0), H, W = info['size'], self.height, self.width
         K = scale_intrinsics_np(info['K'], W / W0, H / H0)
-        Tw = info['poses']
-        poses = np.stack([relative_pose(Tw[t], Tw[t + f], info['T_c_0']) for f in self.frame_ids])
+        Tw, poses = info['poses'], None
+        if Tw is not None: poses = np.stack([relative_pose(Tw[t], Tw[t + f], info['T_c_0']) for f in self.frame_ids])
         gt = {}
         if self.has_depth: gt['depth_gt'] = self._gt(read_depth_png(info['dir'] / 'depth_2' / f'{t:06d}.png'))
         if self.has_moving: gt['moving_mask'] = self._gt(read_mask_png(info['dir'] / 'moving_2' / f'{t:06d}.png'))
         if aug['flip']:
-            imgs = imgs[:, :, ::-1]; K = flip_intrinsics(K, W); poses = flip_pose(poses)
+            imgs = imgs[:, :, ::-1]; K = flip_intrinsics(K, W)
+            if poses is not None: poses = flip_pose(poses)
             gt = {k: v[:, ::-1] for k, v in gt.items()}
         images = torch.from_numpy(np.ascontiguousarray(imgs.transpose(0, 3, 1, 2)))
         images_aug = color_jitter(images, **aug['jitter']) if aug['jitter'] else images.clone()
         out = dict(images=images, images_aug=images_aug,
-                   K=torch.from_numpy(K).float(), inv_K=torch.from_numpy(np.linalg.inv(K)).float(),
-                   poses_gt=torch.from_numpy(poses).float())
+                   K=torch.from_numpy(K).float(), inv_K=torch.from_numpy(np.linalg.inv(K)).float())
+        if poses is not None: out['poses_gt'] = torch.from_numpy(poses).float()
         for k, v in gt.items(): out[k] = torch.from_numpy(np.ascontiguousarray(v))[None].float()
         out['sequence'], out['frame'] = s, int(t)
         return out

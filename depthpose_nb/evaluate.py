@@ -17,11 +17,12 @@ from .checkpoint import load_models
 from .data import MissingDataError, OdometrySnippets, read_depth_png, read_mask_png, resize_image
 
 # %% auto #0
-__all__ = ['DATASETS', 'DEFAULT_CAPS', 'PREPARE_HINTS', 'MOVING_KEYS', 'POSE_KEYS', 'DEPTH_KEYS', 'PAPER_TABLES',
+__all__ = ['DATASETS', 'DEFAULT_CAPS', 'PREPARE_HINTS', 'PHOTO_KEYS', 'MOVING_KEYS', 'POSE_KEYS', 'DEPTH_KEYS', 'PAPER_TABLES',
            'TABLE_I_COLUMNS', 'predict_depth_batch', 'resize_depth', 'resolve_eigen_files', 'eval_eigen',
-           'pose_metrics', 'plot_trajectory', 'run_sequence', 'eval_odometry', 'evaluate_sequences', 'eval_synthetic',
-           'eval_make3d', 'results_to_markdown', 'check_dataset', 'write_results', 'sample_inputs', 'prediction_figure',
-           'run_evaluation', 'build_parser', 'default_out_dir', 'main']
+           'pose_metrics', 'plot_trajectory', 'run_sequence', 'eval_odometry', 'pair_photometric_sums',
+           'photometric_test', 'evaluate_sequences', 'eval_synthetic', 'eval_make3d', 'results_to_markdown',
+           'check_dataset', 'write_results', 'sample_inputs', 'prediction_figure', 'run_evaluation', 'build_parser',
+           'default_out_dir', 'main']
 
 # %% ../nbs/19_evaluate.ipynb #6c33d7cf
 DATASETS = ('synthetic', 'kitti', 'kitti_odom', 'make3d')
@@ -275,6 +276,35 @@ def eval_odometry(pose_net, odom_root, sequences=('09', '10'), height: int = 192
             plot_trajectory(gt_w, rel, f, f'sequence {s}'); res[s]['trajectory_plot'] = str(f)
     return res
 
+# %% ../nbs/19_evaluate.ipynb #b6893445
+PHOTO_KEYS = ('photometric', 'photometric_identity', 'photometric_pixels')
+
+def pair_photometric_sums(target, source, depth, T, K, inv_K, alpha: float = 0.85) -> tuple:
+    """Eq. (2) + Eq. (4), no ground truth: (sum of the photometric error of `source` warped into `target` with `depth` and
+    `T`, the same sum for the unwarped `source`, number of pixels) over the target pixels that re-project inside `source`.
+    target, source `(B,3,H,W)` in [0,1]; depth `(B,1,H,W)` m; T `(B,4,4)` target -> source points; K, inv_K `(B,3,3)`."""
+    warped, valid = geometry.warp_image(source, depth, T, K, inv_K)
+    err = photometric.photometric_error(warped, target, alpha)
+    ident = photometric.photometric_error(source, target, alpha)
+    return float((err * valid).sum()), float((ident * valid).sum()), float(valid.sum())
+
+@torch.no_grad()
+def photometric_test(depth_net, pose_net, ds, depth_range=(0.1, 100.), batch_size: int = 8, device=None,
+                     num_workers: int = 0, max_frames: int = 0) -> dict:
+    """The test of one sequence that needs no ground truth, over its first `max_frames` pairs (0 = all) of a one-sequence
+    `OdometrySnippets(frame_ids=(0, 1))`: {photometric, photometric_identity (means, see above), photometric_pixels}."""
+    dev = _device_of(depth_net, device)
+    tot = np.zeros(3)
+    with _EvalMode(depth_net, pose_net):
+        pairs = torch.utils.data.Subset(ds, range(min(len(ds), max_frames))) if max_frames else ds
+        for b in DataLoader(pairs, batch_size=batch_size, shuffle=False, num_workers=num_workers):
+            imgs = b['images'].to(dev); tgt, src = imgs[:, 0], imgs[:, 1]
+            depth = predict_depth_batch(depth_net, tgt, False, *depth_range).float()
+            T = geometry.pose_vec_to_mat(pose_net(tgt, src).float())                # T_{t -> t+1}, as in training
+            tot += pair_photometric_sums(tgt, src, depth, T, b['K'].to(dev), b['inv_K'].to(dev))
+    if not tot[2]: raise ValueError("photometric_test: no pixel of the sequence re-projects inside its next frame")
+    return dict(photometric=float(tot[0] / tot[2]), photometric_identity=float(tot[1] / tot[2]), photometric_pixels=int(tot[2]))
+
 # %% ../nbs/19_evaluate.ipynb #71de772f
 def _sequence_names(root, sequences=None) -> list:
     "Helper: the test sequences to evaluate (default: manifest.json's `test_sequences`, else 09 and 10), checked to exist."
@@ -326,7 +356,9 @@ def evaluate_sequences(depth_net, pose_net, tests: dict, depth_range=(0.1, 100.)
     pixels (`evaluation.region_depth_metrics` under each frame's median scaling, pooled over pixels; `*_pixels` counts)
     and the 5-frame ATE of snippets with and without moving objects (`evaluation.split_snippet_errors`; `*_snippets`
     counts); in 'mean' pooled over the pixels and snippets of all sequences.
-    With `plot_dir`, a top-view trajectory plot per sequence (`trajectory_plot`: its path)."""
+    With `plot_dir`, a top-view trajectory plot per sequence (`trajectory_plot`: its path).
+    A sequence without ground-truth poses (`has_poses` False: your own videos, `25_folder`) gets what needs no ground
+    truth: `pred_traj` and `photometric_test`'s PHOTO_KEYS (in 'mean' pooled over pixels)."""
     res, pooled, regions = {}, [], {s: dict(moving=[], static=[]) for s in tests}
     for s, ds in tests.items():
         _sequence_frames(ds, s)
@@ -345,7 +377,11 @@ def evaluate_sequences(depth_net, pose_net, tests: dict, depth_range=(0.1, 100.)
                         regions[s][name].append(evaluation.region_depth_metrics(gt, pred, region, per[-1][1], min_depth, max_depth))
             r.update(_summarise(per)); pooled += per
             if masks is not None: r.update(_region_keys(regions[s]))
-        if rel is not None:
+        if rel is not None and not getattr(ds, 'has_poses', True):        # no ground truth: what needs none
+            r['pred_traj'] = evaluation.accumulate_poses(rel)[:, :3, 3].tolist()
+            if depth_net is not None:
+                r.update(photometric_test(depth_net, pose_net, ds, depth_range, batch_size, device, num_workers, n))
+        elif rel is not None:
             gt_w = _gt_cam_poses(ds, s)[:n + 1]
             r.update(pose_metrics(gt_w, rel, align, lengths, step))
             if masks is not None and len(gt_w) >= 5:
@@ -362,6 +398,10 @@ def evaluate_sequences(depth_net, pose_net, tests: dict, depth_range=(0.1, 100.)
     for k in POSE_KEYS:
         vals = [res[s][k] for s in tests if res[s].get(k) is not None]
         if vals: mean[k] = float(np.mean(vals))
+    n_px = sum(res[s].get('photometric_pixels', 0) for s in tests)
+    if n_px:                                            # pooled over the pixels of every sequence without ground truth
+        mean.update({k: float(sum(res[s][k] * res[s]['photometric_pixels'] for s in tests if res[s].get('photometric_pixels'))
+                              / n_px) for k in PHOTO_KEYS[:2]}, photometric_pixels=n_px)
     if any(regions[s]['moving'] for s in tests):       # pooled over the pixels of every sequence with masks
         mean.update(_region_keys({k: [q for s in tests for q in regions[s][k]] for k in ('moving', 'static')}))
     for k in ('moving', 'static'):                      # pooled over the snippets of every sequence with masks

@@ -21,11 +21,11 @@ from .checkpoint import (CKPT_FORMAT, architecture, build_networks, set_rng_stat
                                      load_checkpoint, read_checkpoint, check_checkpoint_space)
 
 # %% auto #0
-__all__ = ['ODOM_TRAIN', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'networks_to_train', 'step_plan', 'non_finite_gradients',
-           'train_step', 'benchmark_settings', 'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head',
-           'init_disparity_bias', 'build_models', 'run_config_record', 'check_out_dir', 'resume_differences',
-           'check_resume', 'trim_log', 'run_lock', 'divergence_message', 'batches_per_epoch', 'dry_run',
-           'progress_interval', 'RunMonitor', 'train']
+__all__ = ['ODOM_TRAIN', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'EPOCH_LINE_KEYS', 'networks_to_train', 'step_plan',
+           'non_finite_gradients', 'train_step', 'benchmark_settings', 'prepare_data', 'predict_depth', 'evaluate',
+           'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models', 'run_config_record', 'check_out_dir',
+           'resume_differences', 'check_resume', 'trim_log', 'run_lock', 'divergence_message', 'batches_per_epoch',
+           'dry_run', 'progress_interval', 'RunMonitor', 'epoch_line', 'train']
 
 # %% ../nbs/13_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -124,10 +124,20 @@ ODOM_TRAIN = tuple(f'{i:02d}' for i in range(9))      # KITTI odometry: train 00
 def prepare_data(cfg: TrainConfig):
     """Helper: (train dataset, {test sequence: dataset}) for `cfg`. synthetic: renders the benchmark when missing;
     kitti: KITTI raw with the Eigen-Zhou split (no in-loop test set: evaluate with `depthpose-eval`);
-    kitti_odom: sequences 00-08, tests 09/10 (pose); cityscapes: `leftImg8bit_sequence` train (no test set)."""
-    from depthpose_nb import synthetic, kitti, cityscapes
+    kitti_odom: sequences 00-08, tests 09/10 (pose); cityscapes: `leftImg8bit_sequence` train (no test set); folder: your
+    own videos (`folder.prepare_folder`), every sequence not named in `test_sequences` trains, the named ones test."""
+    from depthpose_nb import synthetic, kitti, cityscapes, folder
     root = Path(cfg.data_path)
-    if cfg.dataset != 'synthetic' and not root.is_dir():
+    if cfg.dataset == 'folder':                           # data_path: a folder of videos / image folders (25_folder)
+        man = folder.prepare_folder(root, cfg.intrinsics, cfg.static_threshold, progress=cfg.progress)
+        names = list(man['sequences'])
+        test_seqs = [s for s in cfg.test_sequences if s in names]
+        train_seqs = list(cfg.train_sequences) or [s for s in names if s not in test_seqs]
+        if not train_seqs:
+            raise ValueError(f"every sequence of {root} ({', '.join(names)}) is a test sequence; leave one to train on "
+                             "(-p test_sequences names the held-out ones)")
+        root = Path(man['root'])
+    elif cfg.dataset != 'synthetic' and not root.is_dir():
         script = dict(kitti='prepare_kitti_raw.py', kitti_odom='prepare_kitti_odometry.py', cityscapes='prepare_cityscapes.py')[cfg.dataset]
         raise FileNotFoundError(f"dataset folder {root} does not exist; prepare it with `python data_scripts/{script} --help` "
                                 f"or pass -p data_path PATH")
@@ -156,9 +166,10 @@ def prepare_data(cfg: TrainConfig):
                                               **benchmark_settings(cfg))
         train_seqs = list(cfg.train_sequences) or list(manifest['train_sequences'])
         test_seqs = [s for s in cfg.test_sequences if s in manifest['test_sequences']]
+    posed = cfg.dataset != 'folder'                       # own videos have no ground-truth poses
     train = OdometrySnippets(root, train_seqs, cfg.height, cfg.width, frame_ids=cfg.frame_ids, augment=cfg.augment,
-                             seed=cfg.seed)
-    tests = {s: OdometrySnippets(root, [s], cfg.height, cfg.width, frame_ids=(0, 1)) for s in test_seqs}
+                             seed=cfg.seed, require_poses=posed)
+    tests = {s: OdometrySnippets(root, [s], cfg.height, cfg.width, frame_ids=(0, 1), require_poses=posed) for s in test_seqs}
     return train, tests
 
 # %% ../nbs/13_training.ipynb #13c214ee
@@ -398,6 +409,17 @@ class RunMonitor:
     def close(self):
         if self.w is not None: self.w.close()
 
+# %% ../nbs/13_training.ipynb #808e63c4
+EPOCH_LINE_KEYS = (('abs_rel', 'abs_rel', 3), ('a1', 'a1', 3), ('ate5_mean', 'ate5', 4),
+                   ('photometric', 'photometric', 4), ('photometric_identity', 'unwarped', 4))
+
+def epoch_line(epoch: int, rec: dict) -> str:
+    """Helper: the console line after epoch `epoch` (1-based) of a history record `rec`: the training loss, the test means
+    the record has (`EPOCH_LINE_KEYS`: depth and pose metrics, or without ground truth the photometric test), seconds."""
+    m = rec.get('test', {}).get('mean', {})
+    shown = ''.join(f"  {label} {m[k]:.{d}f}" for k, label, d in EPOCH_LINE_KEYS if m.get(k) is not None)
+    return f"epoch {epoch}: loss {rec['train']['loss']:.4f}{shown}  ({rec['seconds']:.0f} s)"
+
 # %% ../nbs/13_training.ipynb #b3ab84c4
 def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
     """Train (or resume) the run `cfg.out_dir` and evaluate it; returns the metrics dict also written to metrics.json.
@@ -489,9 +511,7 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None) -> dict:
             save_checkpoint(out / 'checkpoints' / f'epoch_{epoch + 1:02d}.pt', cfg, depth_net, pose_net, epoch=epoch + 1, step=step)
             _write_json(out / 'metrics.json', dict(config=asdict(cfg), history=history))
             if cfg.progress:
-                m = rec.get('test', {}).get('mean', {})
-                print(f"epoch {epoch + 1}: loss {rec['train']['loss']:.4f}  abs_rel {m.get('abs_rel', float('nan')):.3f}  "
-                      f"a1 {m.get('a1', float('nan')):.3f}  ate5 {m.get('ate5_mean', float('nan')):.4f}  ({rec['seconds']:.0f} s)")
+                print(epoch_line(epoch + 1, rec))
     except KeyboardInterrupt:
         save_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers, epoch, step, pos, history, gen)
         print(f"interrupted: saved {last}; run again with the same out_dir to resume")
