@@ -21,12 +21,12 @@ __all__ = ['DATASETS', 'DEFAULT_CAPS', 'PREPARE_HINTS', 'PHOTO_KEYS', 'MOVING_KE
            'TABLE_I_COLUMNS', 'predict_depth_batch', 'resize_depth', 'resolve_eigen_files', 'eval_eigen',
            'pose_metrics', 'plot_trajectory', 'run_sequence', 'eval_odometry', 'pair_photometric_sums',
            'photometric_test', 'evaluate_sequences', 'eval_synthetic', 'eval_make3d', 'results_to_markdown',
-           'check_dataset', 'write_results', 'sample_inputs', 'prediction_figure', 'run_evaluation', 'build_parser',
-           'default_out_dir', 'main']
+           'check_dataset', 'write_results', 'sample_inputs', 'prediction_figure', 'own_sequences', 'run_evaluation',
+           'build_parser', 'default_out_dir', 'main']
 
 # %% ../nbs/19_evaluate.ipynb #6c33d7cf
-DATASETS = ('synthetic', 'kitti', 'kitti_odom', 'make3d')
-DEFAULT_CAPS = {'synthetic': (80.,), 'kitti': (80., 50.), 'kitti_odom': (), 'make3d': (70.,)}
+DATASETS = ('synthetic', 'kitti', 'kitti_odom', 'make3d', 'folder')
+DEFAULT_CAPS = {'synthetic': (80.,), 'kitti': (80., 50.), 'kitti_odom': (), 'make3d': (70.,), 'folder': ()}
 PREPARE_HINTS = {
     'synthetic': "render the benchmark with `python data_scripts/make_synthetic.py --root DIR` (the training job "
                  "`make train` also renders data/synthetic on first use) and pass DIR",
@@ -34,6 +34,7 @@ PREPARE_HINTS = {
              "kitti_raw/ and splits/eigen/{test_files.txt, gt_depths.npz})",
     'kitti_odom': "prepare it with `python data_scripts/prepare_kitti_odometry.py --out DIR` and pass DIR/dataset",
     'make3d': "prepare it with `python data_scripts/prepare_make3d.py --out DIR` and pass DIR",
+    'folder': "pass the folder of your videos / image folders (the one `-p dataset folder -p data_path DIR` trained on)",
 }
 
 # %% ../nbs/19_evaluate.ipynb #3611e503
@@ -605,7 +606,14 @@ def results_to_markdown(results: dict, paper_rows: str = 'own') -> str:
     if 'depth' in results: parts += ['## Depth (layout of Table I)', '', _depth_markdown(results, paper_rows), '']
     if 'pose' in results: parts += ['## Pose (layout of Table II)', '', _pose_markdown(results, paper_rows), '']
     if 'make3d' in results: parts += ['## Make3D', '', _make3d_markdown(results), '']
-    if not parts: raise ValueError("results hold none of 'depth', 'pose', 'make3d'; pass the dict returned by run_evaluation")
+    if 'photometric' in results:
+        parts += ['## Your own sequences (no ground truth)', '', 'Photometric error (Eq. 4) of each frame against the next '
+                  'one warped with the networks\' depth and pose, beside the unwarped next frame, on the same pixels.', '',
+                  '| sequence | photometric | unwarped | pixels |', '|---|---|---|---|']
+        parts += [f"| {s} | {_f(v.get('photometric'), 4)} | {_f(v.get('photometric_identity'), 4)} | {v.get('photometric_pixels')} |"
+                  for s, v in results['photometric'].items()] + ['']
+    if not parts:
+        raise ValueError("results hold none of 'depth', 'pose', 'make3d', 'photometric'; pass the dict returned by run_evaluation")
     return '\n'.join(head + parts)
 
 # %% ../nbs/19_evaluate.ipynb #82093c7c
@@ -686,17 +694,43 @@ def prediction_figure(depth_net, samples: list, post_process: bool = False, dept
     fig.tight_layout()
     return fig
 
+# %% ../nbs/19_evaluate.ipynb #15445ea4
+def own_sequences(depth_net, pose_net, data_path, sequences=None, height: int = 192, width: int = 640, frames: int = 0,
+                  depth_range=(0.1, 100.), intrinsics=None, static_threshold=None, batch_size: int = 8, device=None,
+                  num_workers: int = 0, progress: bool = False) -> dict:
+    """Helper: the no-ground-truth test of the `sequences` (default all) of a folder of videos `data_path`:
+    dict(photometric={sequence: PHOTO_KEYS, 'mean': pooled}, trajectories={sequence: dict(pred (N, 3) list)}).
+    `intrinsics`/`static_threshold` None: those of the folder's earlier extraction (its manifest), else the defaults."""
+    from depthpose_nb import folder
+    if pose_net is None:
+        raise ValueError("the test without ground truth warps each frame with the pose network, and this checkpoint has none")
+    old = folder.extraction_settings(data_path)
+    man = folder.prepare_folder(data_path, intrinsics if intrinsics is not None else old.get('intrinsics'),
+                                static_threshold if static_threshold is not None else old.get('static_threshold', 0.02),
+                                progress=progress, **({'max_width': old['max_width']} if 'max_width' in old else {}))
+    names = list(man['sequences'])
+    seqs = list(sequences) if sequences else names
+    unknown = [s for s in seqs if s not in names]
+    if unknown: raise ValueError(f"no sequence {unknown[0]!r} in {data_path}; its sequences: {', '.join(names)}")
+    tests = {s: OdometrySnippets(man['root'], [s], height, width, frame_ids=(0, 1), require_poses=False) for s in seqs}
+    r = evaluate_sequences(depth_net, pose_net, tests, depth_range, 80., frames, batch_size=batch_size, device=device,
+                           num_workers=num_workers, progress=progress)
+    return dict(photometric={s: {k: r[s][k] for k in PHOTO_KEYS if k in r[s]} for s in [*seqs, 'mean']},
+                trajectories={s: dict(pred=r[s]['pred_traj']) for s in seqs})
+
 # %% ../nbs/19_evaluate.ipynb #fae67b6f
 def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_depths=None, max_depth=None,
                    post_process: bool = False, height: int | None = None, width: int | None = None, out_dir=None,
                    device: str = 'auto', sequences=None, split='eigen', align: str = 'scale', batch_size: int = 8,
-                   max_images: int = 0, num_workers: int = 0, progress: bool = False, figures: bool = True) -> dict:
+                   max_images: int = 0, num_workers: int = 0, progress: bool = False, figures: bool = True,
+                   intrinsics: str | None = None) -> dict:
     """Evaluate `checkpoint` on `dataset` ('synthetic' | 'kitti' | 'kitti_odom' | 'make3d') at `data_path`; returns (and,
     with `out_dir`, writes as results.json / results.md, plus figures) dict(meta, and depth / depth_per_sequence / pose /
     make3d / test as the dataset has them). `dataset=None`: the run's own test, as its training evaluated it after every
     epoch (dataset, data path, resolution, test sequences, frames and depth cap from the checkpoint's configuration;
     `test` then equals the run's final metrics.json). `max_depth`: cap(s) in m (default DEFAULT_CAPS); height/width
-    default to the checkpoint's config, else 192x640; `align` for t_err/r_err: 'scale' or 'sim3'."""
+    default to the checkpoint's config, else 192x640; `align` for t_err/r_err: 'scale' or 'sim3'. 'folder': your own
+    videos, tested with what needs no ground truth (`own_sequences`; `intrinsics` as `folder.prepare_folder` takes them)."""
     t0 = time.time()
     if dataset is not None:
         check_dataset(dataset)
@@ -711,13 +745,21 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
         if not run:
             raise ValueError(f"checkpoint {checkpoint} records no run configuration (no config in it, no RUN/config.json); "
                              "pass --dataset and --data-path")
-        if run.get('dataset') not in ('synthetic', 'kitti_odom'):
+        if run.get('dataset') not in ('synthetic', 'kitti_odom', 'folder'):
             raise ValueError(f"the run trained on {run.get('dataset')!r}, which has no test sequences of its own: pass "
                              "--dataset kitti --data-path DIR (Eigen split), or another --dataset")
-        dataset, data_path = run['dataset'], data_path or data_root(run)
+        dataset, data_path, asked = run['dataset'], data_path or data_root(run), sequences
         sequences = sequences or list(run['test_sequences'])
         max_depth = run['eval_max_depth'] if max_depth is None else max_depth
         frames = run['eval_frames']
+        if dataset == 'folder':
+            from depthpose_nb.folder import read_manifest
+            intrinsics = intrinsics or run.get('intrinsics')
+            made = read_manifest(data_path).get('sequences', {})
+            if not asked: sequences = [s for s in sequences if s in made]      # as training held them out
+            if not sequences:
+                raise ValueError("the run held out no sequence (-p test_sequences NAME ...), so it has no test of its own: "
+                                 "pass --sequences NAME ... (sequences of its folder) or another --dataset")
     data_path = Path(data_path)
     if not data_path.exists():
         raise MissingDataError(f"{dataset} dataset folder not found: '{data_path}'. To fix: {PREPARE_HINTS[dataset]}.")
@@ -748,6 +790,10 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
         else:
             res['pose'] = eval_odometry(pose_net, data_path, seqs, H, W, align, plot_dir=plots, batch_size=batch_size,
                                         device=dev, num_workers=num_workers, progress=progress)
+    elif dataset == 'folder':
+        res['meta'].update(intrinsics=intrinsics)
+        res.update(own_sequences(depth_net, pose_net, data_path, sequences, H, W, frames, dr, intrinsics,
+                                 run.get('static_threshold') if own else None, batch_size, dev, num_workers, progress))
     elif dataset == 'make3d':
         res['make3d'] = eval_make3d(depth_net, data_path, H, W, post_process, caps[0], device=dev, depth_range=dr,
                                     max_images=max_images, progress=progress)
@@ -759,7 +805,7 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
                        versions=dict(depthpose_nb=depthpose_nb.__version__, torch=torch.__version__))
     if out_dir is not None:
         write_results(res, out_dir)                    # first: a failing figure must not lose the metrics
-        if figures and dataset != 'kitti_odom':
+        if figures and dataset not in ('kitti_odom', 'folder'):
             f = plots / 'predictions.png'; f.parent.mkdir(parents=True, exist_ok=True)
             prediction_figure(depth_net, sample_inputs(dataset, data_path, H, W, 3, sequences, split, gt_depths),
                               post_process, dr).savefig(f, dpi=90)
@@ -787,6 +833,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--width', type=int, default=None, help="network input width (default: the checkpoint's, else 640)")
     p.add_argument('--sequences', nargs='+', default=None, help='synthetic / kitti_odom test sequences (default 09 10)')
     p.add_argument('--align', choices=('scale', 'sim3'), default='scale', help='trajectory alignment for t_err / r_err')
+    p.add_argument('--intrinsics', default=None, help="folder: 'fx,fy,cx,cy' or a KITTI calib file (default: the run's, "
+                   "else the folder's earlier extraction's)")
     p.add_argument('--out', default=None, help='output folder (default: RUN/eval_DATASET beside the checkpoints folder)')
     p.add_argument('--device', default='auto', help="'auto' (CUDA when present), 'cpu', 'cuda', 'cuda:1'")
     p.add_argument('--batch-size', type=int, default=8)
@@ -812,7 +860,7 @@ def main(argv=None) -> int:
                              post_process=a.post_process, height=a.height, width=a.width, out_dir=out, device=a.device,
                              sequences=a.sequences, split=a.split, align=a.align, batch_size=a.batch_size,
                              max_images=a.max_images, num_workers=a.num_workers, progress=sys.stderr.isatty(),
-                             figures=not a.no_figures)
+                             figures=not a.no_figures, intrinsics=a.intrinsics)
     except (ValueError, FileNotFoundError) as e:
         p.exit(2, f"depthpose-eval: error: {e}\n")
     print(results_to_markdown(res))

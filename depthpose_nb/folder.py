@@ -16,7 +16,7 @@ from .predict import IMAGE_EXTS, iter_frames, list_inputs, read_intrinsics
 
 # %% auto #0
 __all__ = ['DIFF_WIDTH', 'FRAMES_DIR', 'VIDEO_EXTS', 'small_grey', 'moving_frames', 'list_sources', 'extract_sequence',
-           'prepare_folder', 'write_test_video']
+           'read_manifest', 'extraction_settings', 'prepare_folder', 'write_test_video']
 
 # %% ../nbs/25_folder.ipynb #c1fcc945
 DIFF_WIDTH = 160          # frames are compared at this width (INTER_AREA averages the noise away)
@@ -109,6 +109,15 @@ def extract_sequence(source: dict, seq_dir, intrinsics=None, threshold: float = 
                 K=K.tolist(), intrinsics=src, fps=fps, kept_indices=kept, expected_frames=total)
 
 # %% ../nbs/25_folder.ipynb #f0300d48
+def read_manifest(root) -> dict:
+    "Helper: the manifest of `root`'s last extraction (`prepare_folder`'s return value), or {} when there is none."
+    m = Path(root) / FRAMES_DIR / 'manifest.json'
+    return json.loads(m.read_text()) if m.is_file() else {}
+
+def extraction_settings(root) -> dict:
+    "Helper: the settings (intrinsics, static_threshold, max_width) of `root`'s last extraction, or {}."
+    return read_manifest(root).get('settings', {})
+
 def prepare_folder(root, intrinsics=None, threshold: float = 0.02, max_width: int = 1280, progress: bool = True) -> dict:
     """Extract every source of folder `root` (`list_sources`) into `root/depthpose_frames/sequences/` once (see above) and
     return the manifest: dict(root = the frames folder (an `OdometrySnippets` root), settings, sequences = {name: entry}).
