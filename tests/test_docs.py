@@ -27,3 +27,14 @@ def test_notebooks_named_in_table_exist():
     for eq, row in table_rows().items():
         for nb in re.findall(r'`(\d\d_\w+)`', row):
             assert (ROOT / 'nbs' / f'{nb}.ipynb').exists(), f'Eq. ({eq}): nbs/{nb}.ipynb missing'
+
+def test_index_lists_every_notebook():
+    "nbs/index.ipynb's table names every notebook (numbered modules and jobs) with its module"
+    import json
+    text = ''.join(''.join(c['source']) for c in json.loads((ROOT / 'nbs' / 'index.ipynb').read_text())['cells'])
+    rows = dict(re.findall(r'^\| `([\w]+)` \| `?([\w-]+)`? \|', text, flags=re.M))
+    nbs = sorted(p.stem for p in (ROOT / 'nbs').glob('*.ipynb') if p.stem != 'index' and not p.stem.startswith('_'))
+    missing = [n for n in nbs if n not in rows]
+    assert not missing, f'nbs/index.ipynb does not list {missing}'
+    for nb, mod in rows.items():
+        if re.match(r'\d\d_', nb): assert (ROOT / 'depthpose_nb' / f'{mod}.py').exists(), f'{nb}: no module {mod}'
