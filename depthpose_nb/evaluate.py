@@ -724,7 +724,7 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
                    device: str = 'auto', sequences=None, split='eigen', align: str = 'scale', batch_size: int = 8,
                    max_images: int = 0, num_workers: int = 0, progress: bool = False, figures: bool = True,
                    intrinsics: str | None = None) -> dict:
-    """Evaluate `checkpoint` on `dataset` ('synthetic' | 'kitti' | 'kitti_odom' | 'make3d') at `data_path`; returns (and,
+    """Evaluate `checkpoint` on `dataset` ('synthetic' | 'kitti' | 'kitti_odom' | 'make3d' | 'folder') at `data_path`; returns (and,
     with `out_dir`, writes as results.json / results.md, plus figures) dict(meta, and depth / depth_per_sequence / pose /
     make3d / test as the dataset has them). `dataset=None`: the run's own test, as its training evaluated it after every
     epoch (dataset, data path, resolution, test sequences, frames and depth cap from the checkpoint's configuration;
@@ -756,7 +756,7 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
             from depthpose_nb.folder import read_manifest
             intrinsics = intrinsics or run.get('intrinsics')
             made = read_manifest(data_path).get('sequences', {})
-            if not asked: sequences = [s for s in sequences if s in made]      # as training held them out
+            if not asked and made: sequences = [s for s in sequences if s in made]      # as training held them out
             if not sequences:
                 raise ValueError("the run held out no sequence (-p test_sequences NAME ...), so it has no test of its own: "
                                  "pass --sequences NAME ... (sequences of its folder) or another --dataset")
@@ -831,7 +831,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--post-process', action='store_true', help='flip post-processing of the disparities')
     p.add_argument('--height', type=int, default=None, help="network input height (default: the checkpoint's, else 192)")
     p.add_argument('--width', type=int, default=None, help="network input width (default: the checkpoint's, else 640)")
-    p.add_argument('--sequences', nargs='+', default=None, help='synthetic / kitti_odom test sequences (default 09 10)')
+    p.add_argument('--sequences', nargs='+', default=None, help='synthetic / kitti_odom test sequences (default 09 10); folder: '
+                   "sequences of the folder (default: all; a folder run's own test: the ones it held out)")
     p.add_argument('--align', choices=('scale', 'sim3'), default='scale', help='trajectory alignment for t_err / r_err')
     p.add_argument('--intrinsics', default=None, help="folder: 'fx,fy,cx,cy' or a KITTI calib file (default: the run's, "
                    "else the folder's earlier extraction's)")
