@@ -291,17 +291,21 @@ def pair_photometric_sums(target, source, depth, T, K, inv_K, alpha: float = 0.8
 
 @torch.no_grad()
 def photometric_test(depth_net, pose_net, ds, depth_range=(0.1, 100.), batch_size: int = 8, device=None,
-                     num_workers: int = 0, max_frames: int = 0) -> dict:
+                     num_workers: int = 0, max_frames: int = 0, rel=None) -> dict:
     """The test of one sequence that needs no ground truth, over its first `max_frames` pairs (0 = all) of a one-sequence
-    `OdometrySnippets(frame_ids=(0, 1))`: {photometric, photometric_identity (means, see above), photometric_pixels}."""
+    `OdometrySnippets(frame_ids=(0, 1))`: {photometric, photometric_identity (means, see above), photometric_pixels}.
+    `rel`: the pose net's `T_{t<-t+1}` of those pairs as `run_sequence` returns them (not run again), else computed here."""
     dev = _device_of(depth_net, device)
-    tot = np.zeros(3)
+    tot, start = np.zeros(3), 0
+    T_all = None if rel is None else geometry.invert_pose(torch.as_tensor(rel)).float().to(dev)      # T_{t -> t+1}
     with _EvalMode(depth_net, pose_net):
         pairs = torch.utils.data.Subset(ds, range(min(len(ds), max_frames))) if max_frames else ds
         for b in DataLoader(pairs, batch_size=batch_size, shuffle=False, num_workers=num_workers):
             imgs = b['images'].to(dev); tgt, src = imgs[:, 0], imgs[:, 1]
             depth = predict_depth_batch(depth_net, tgt, False, *depth_range).float()
-            T = geometry.pose_vec_to_mat(pose_net(tgt, src).float())                # T_{t -> t+1}, as in training
+            if T_all is None: T = geometry.pose_vec_to_mat(pose_net(tgt, src).float())      # T_{t -> t+1}, as in training
+            else: T = T_all[start:start + len(tgt)]
+            start += len(tgt)
             tot += pair_photometric_sums(tgt, src, depth, T, b['K'].to(dev), b['inv_K'].to(dev))
     if not tot[2]: raise ValueError("photometric_test: no pixel of the sequence re-projects inside its next frame")
     return dict(photometric=float(tot[0] / tot[2]), photometric_identity=float(tot[1] / tot[2]), photometric_pixels=int(tot[2]))
@@ -381,7 +385,7 @@ def evaluate_sequences(depth_net, pose_net, tests: dict, depth_range=(0.1, 100.)
         if rel is not None and not getattr(ds, 'has_poses', True):        # no ground truth: what needs none
             r['pred_traj'] = evaluation.accumulate_poses(rel)[:, :3, 3].tolist()
             if depth_net is not None:
-                r.update(photometric_test(depth_net, pose_net, ds, depth_range, batch_size, device, num_workers, n))
+                r.update(photometric_test(depth_net, pose_net, ds, depth_range, batch_size, device, num_workers, n, rel))
         elif rel is not None:
             gt_w = _gt_cam_poses(ds, s)[:n + 1]
             r.update(pose_metrics(gt_w, rel, align, lengths, step))
