@@ -19,7 +19,7 @@ from .checkpoint import architecture, build_networks, save_checkpoint
 __all__ = ['FIXTURE_R_VELO_TO_CAM', 'FIXTURE_T_VELO_TO_CAM', 'FIXTURE_R_RECT', 'FIXTURE_T_CAM', 'STREET_PLANES', 'STREET_BOXES',
            'write_raw_calib', 'points_for_pixels', 'write_image', 'cityscapes_fixture_image', 'default_fixture_image',
            'write_raw_drive', 'write_odometry_sequence', 'write_toy_sequence', 'write_fixture', 'render_scene_depth',
-           'write_report_fixture']
+           'write_report_fixture', 'write_test_video']
 
 # %% ../nbs/18_fixtures.ipynb #f58c005e
 FIXTURE_R_VELO_TO_CAM = np.array([7.533745e-03, -9.999714e-01, -6.166020e-04, 1.480249e-02, 7.280733e-04, -9.998902e-01,
@@ -241,3 +241,18 @@ def write_report_fixture(folder, data_path) -> dict:
     (folder / 'bench' / 'step_time.json').write_text(json.dumps(bench, indent=1))
     return dict(runs_dir=str(runs), eval_dir=str(folder / 'eval_full'), bench_json=str(folder / 'bench' / 'step_time.json'),
                 data_path=str(data_path))
+
+# %% ../nbs/18_fixtures.ipynb #23a8ab55
+def write_test_video(path, n_frames: int = 12, still=(), size=(160, 96), step: int = 4, fps: float = 10., seed: int = 0):
+    """Helper (tests): a video of a camera panning over a random smooth texture (`step` px per frame), standing still at the
+    frame indices in `still` (the frame repeats); codec from the extension (.avi: MJPG, else mp4v). Returns the frames written."""
+    rng = np.random.default_rng(seed); w, h = size
+    tex = cv2.resize((rng.random((h // 4, (w + step * n_frames) // 4 + 1, 3)) * 255).astype(np.uint8),
+                     None, fx=4, fy=4, interpolation=cv2.INTER_CUBIC)[:h]
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*('MJPG' if str(path).endswith('.avi') else 'mp4v')), fps, (w, h))
+    frames, x = [], 0
+    for k in range(n_frames):
+        if k and k not in still: x += step
+        frames.append(tex[:, x:x + w].copy()); vw.write(cv2.cvtColor(frames[-1], cv2.COLOR_RGB2BGR))
+    vw.release()
+    return frames

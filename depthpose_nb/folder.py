@@ -16,7 +16,7 @@ from .predict import IMAGE_EXTS, iter_frames, list_inputs, read_intrinsics
 
 # %% auto #0
 __all__ = ['DIFF_WIDTH', 'FRAMES_DIR', 'VIDEO_EXTS', 'small_grey', 'moving_frames', 'list_sources', 'extract_sequence',
-           'read_manifest', 'extraction_settings', 'prepare_folder', 'write_test_video']
+           'read_manifest', 'extraction_settings', 'prepare_folder']
 
 # %% ../nbs/25_folder.ipynb #c1fcc945
 DIFF_WIDTH = 160          # frames are compared at this width (INTER_AREA averages the noise away)
@@ -82,7 +82,6 @@ def extract_sequence(source: dict, seq_dir, intrinsics=None, threshold: float = 
     seq_dir = Path(seq_dir); tmp = seq_dir.with_name(seq_dir.name + '.partial')
     shutil.rmtree(tmp, ignore_errors=True); (tmp / 'image_2').mkdir(parents=True)
     kept, n_read, K, size, src = [], 0, None, None, None
-    total = source['frames'] if isinstance(source['frames'], int) else len(source['frames'])
     frames = (f for _, f in iter_frames(source))
     def counted():
         nonlocal n_read
@@ -106,7 +105,7 @@ def extract_sequence(source: dict, seq_dir, intrinsics=None, threshold: float = 
     if seq_dir.exists(): shutil.rmtree(seq_dir)
     tmp.rename(seq_dir)
     return dict(source=str(source['path']), kind=source['kind'], frames=n_read, kept=len(kept), size=list(size),
-                K=K.tolist(), intrinsics=src, fps=fps, kept_indices=kept, expected_frames=total)
+                K=K.tolist(), intrinsics=src, fps=fps, kept_indices=kept)
 
 # %% ../nbs/25_folder.ipynb #f0300d48
 def read_manifest(root) -> dict:
@@ -126,8 +125,7 @@ def prepare_folder(root, intrinsics=None, threshold: float = 0.02, max_width: in
     frames_root = Path(root) / FRAMES_DIR; (frames_root / 'sequences').mkdir(parents=True, exist_ok=True)
     settings = dict(intrinsics=None if intrinsics is None else str(intrinsics), static_threshold=float(threshold),
                     max_width=int(max_width))
-    mpath = frames_root / 'manifest.json'
-    old = json.loads(mpath.read_text()) if mpath.is_file() else {}
+    mpath, old = frames_root / 'manifest.json', read_manifest(root)
     if intrinsics is None:
         warnings.warn("no intrinsics given (-p intrinsics 'fx,fy,cx,cy' or a calibration file): using KITTI's normalised "
                       "intrinsics for every sequence; depth and trajectories are relative (monocular: known up to a scale)")
@@ -152,18 +150,3 @@ def prepare_folder(root, intrinsics=None, threshold: float = 0.02, max_width: in
                          f"static_threshold={threshold}; lower it, or add longer videos")
     atomic_write(mpath, json.dumps(man, indent=1).encode())
     return man
-
-# %% ../nbs/25_folder.ipynb #403e91ba
-def write_test_video(path, n_frames: int = 12, still=(), size=(160, 96), step: int = 4, fps: float = 10., seed: int = 0):
-    """Helper (tests): a video of a camera panning over a random smooth texture (`step` px per frame), standing still at the
-    frame indices in `still` (the frame repeats); codec from the extension (.avi: MJPG, else mp4v). Returns the frames written."""
-    rng = np.random.default_rng(seed); w, h = size
-    tex = cv2.resize((rng.random((h // 4, (w + step * n_frames) // 4 + 1, 3)) * 255).astype(np.uint8),
-                     None, fx=4, fy=4, interpolation=cv2.INTER_CUBIC)[:h]
-    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*('MJPG' if str(path).endswith('.avi') else 'mp4v')), fps, (w, h))
-    frames, x = [], 0
-    for k in range(n_frames):
-        if k and k not in still: x += step
-        frames.append(tex[:, x:x + w].copy()); vw.write(cv2.cvtColor(frames[-1], cv2.COLOR_RGB2BGR))
-    vw.release()
-    return frames

@@ -7,7 +7,7 @@ ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 
 def test_train_job_on_a_folder_of_videos(tmp_path):
-    from depthpose_nb.folder import write_test_video
+    from depthpose_nb.fixtures import write_test_video
     data = tmp_path / 'videos'; data.mkdir()
     write_test_video(data / 'drive_a.mp4', 12, seed=1)
     write_test_video(data / 'drive_b.avi', 10, still=(4, 5), seed=2)
