@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# GPU check, one call on a CUDA machine (about 5-8 minutes), from the repository root:
+# GPU check, one call on a CUDA machine (about 5-8 minutes; with 2+ GPUs part 4 adds up to 4), from the repository root:
 #
 #     bash benchmarks/gpu_check.sh [OUT_DIR]          # default runs/gpu_check; PY=python to use another interpreter
 #
 # 1. the notebook cells flagged `#| cuda` (nbdev_test --flags cuda) of every notebook that has them;
 # 2. benchmarks/step_time.py for baseline and full at 640x192, batch 4, in fp32 and in bf16 (ratios: full / baseline);
-# 3. a smoke training run of nbs/train.ipynb on the GPU (papermill, -p device cuda).
+# 3. a smoke training run of nbs/train.ipynb on the GPU (papermill, -p device cuda);
+# 4. with 2 or more GPUs: the same smoke run in 2 processes (depthpose-train -p nproc 2: torchrun, DDP, NCCL).
 # Everything lands in OUT_DIR/gpu_check.json (each part: ok, seconds, and its numbers or the tail of its output);
 # a part that fails does not stop the others.
 set -uo pipefail
@@ -28,6 +29,10 @@ for prec in fp32 bf16; do
 done
 part smoke_train 150 "$BIN/papermill" nbs/train.ipynb "$OUT/smoke_train.ipynb" -p smoke True -p device cuda \
      -p out_dir "$OUT/smoke_run" -p data_path "$OUT/data/synthetic"
+if [ "$(nvidia-smi -L 2>/dev/null | wc -l)" -ge 2 ]; then
+  part ddp_smoke_train 240 "$BIN/depthpose-train" -p smoke True -p device cuda -p nproc 2 \
+       -p out_dir "$OUT/ddp_smoke_run" -p data_path "$OUT/data/synthetic"
+fi
 "$PY" - "$OUT" <<'PY'
 import json, sys
 from pathlib import Path
@@ -40,9 +45,10 @@ for st in sorted(out.glob('*.status.json')):
         t = json.loads(num.read_text()); p = t.get('presets', {})
         rec['median_s'] = {k: v['median_s'] for k, v in p.items()}
         if 'baseline' in p and 'full' in p: rec['full_over_baseline'] = p['full']['median_s'] / p['baseline']['median_s']
-    if name == 'smoke_train':
-        m = out / 'smoke_run' / 'metrics.json'
-        if m.exists(): rec['final_mean'] = json.loads(m.read_text())['final']['mean']
+    if name in ('smoke_train', 'ddp_smoke_train'):
+        run = out / ('smoke_run' if name == 'smoke_train' else 'ddp_smoke_run')
+        if (run / 'metrics.json').exists(): rec['final_mean'] = json.loads((run / 'metrics.json').read_text())['final']['mean']
+        if (run / 'config.json').exists(): rec['processes'] = json.loads((run / 'config.json').read_text()).get('processes')
     res['parts'][name] = rec
 (out / 'gpu_check.json').write_text(json.dumps(res, indent=1))
 print(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != 'log_tail'} for k, v in res['parts'].items()}, indent=1))

@@ -95,10 +95,11 @@ def non_finite_weights(state_dicts: dict) -> list:
 def _names(bad, n=3): return ', '.join(bad[:n]) + (f' and {len(bad) - n} more' if len(bad) > n else '')
 
 def save_checkpoint(path, cfg: TrainConfig, depth_net, pose_net, optimizers: dict | None = None, schedulers: dict | None = None,
-                    epoch: int = 0, step: int = 0, batch_in_epoch: int = 0, history=(), generator=None):
+                    epoch: int = 0, step: int = 0, batch_in_epoch: int = 0, history=(), generator=None,
+                    extra: dict | None = None):
     """The one writer of checkpoint files, atomic. With `optimizers` (a dict, possibly empty) the resumable state
-    (`last.pt`): optimisers, `schedulers`, `batch_in_epoch`, `history`, the RNG states (and `generator`'s); without, the
-    weights of an epoch (`epoch_NN.pt`). Both carry format, architecture, config, both networks, epoch and step.
+    (`last.pt`): optimisers, `schedulers`, `batch_in_epoch`, `history`, the RNG states (and `generator`'s) and the entries of
+    `extra` (e.g. the global batch size, a gradient scaler's state); without, the weights of an epoch (`epoch_NN.pt`). Both carry format, architecture, config, both networks, epoch and step.
     Non-finite weights are never written (`FloatingPointError`): the file already at `path`, if any, stays as it was."""
     path = Path(path)
     state = dict(format=CKPT_FORMAT, architecture=architecture(cfg), config=asdict(cfg),
@@ -109,7 +110,7 @@ def save_checkpoint(path, cfg: TrainConfig, depth_net, pose_net, optimizers: dic
     if optimizers is not None:
         state.update(optimizers={k: o.state_dict() for k, o in optimizers.items()},
                      schedulers={k: s.state_dict() for k, s in (schedulers or {}).items()},
-                     batch_in_epoch=batch_in_epoch, history=list(history), rng=rng_state(generator))
+                     batch_in_epoch=batch_in_epoch, history=list(history), rng=rng_state(generator), **(extra or {}))
     return _atomic_torch_save(state, path)
 
 def _atomic_torch_save(state: dict, path: Path) -> Path:

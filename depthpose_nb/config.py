@@ -12,9 +12,9 @@ import torch
 from . import networks
 
 # %% auto #0
-__all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'PRECISIONS', 'SMOKE', 'OPTIONAL_FIELDS', 'LossWeights', 'Ablation',
-           'get_ablation', 'TrainConfig', 'validate', 'smoke_config', 'data_root', 'policy_of', 'resolve_device',
-           'config_from_params']
+__all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'PRECISIONS', 'LR_SCALINGS', 'SMOKE', 'OPTIONAL_FIELDS',
+           'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate', 'smoke_config', 'data_root',
+           'policy_of', 'resolve_device', 'config_from_params']
 
 # %% ../nbs/10_config.ipynb #5308158f
 @dataclass(frozen=True)
@@ -130,13 +130,18 @@ class TrainConfig:
     tensorboard: bool = True             # TensorBoard event files in out_dir/tensorboard (losses, lr, step time, test metrics, depth maps)
     log_every: int = 10                  # log.jsonl: one line (every term, motion_depth_stats) every N steps
     channels_last: bool = True           # networks in channels-last memory layout (the same function; faster convolutions on CPU)
-    precision: str = 'fp32'              # 'fp32' | 'bf16': the networks run under bfloat16 autocast; losses and geometry stay float32
+    precision: str = 'fp32'              # 'fp32' | 'bf16' | 'fp16': the networks under autocast in that dtype; losses and geometry stay float32 (fp16: with a gradient scaler)
+    nproc: int = 1                       # processes on this node; > 1: the notebook and depthpose-train start them with torchrun (26_distributed)
+    sync_bn: bool = True                 # several processes: BatchNorm statistics over the global batch (False: each process's own shard)
+    lr_scaling: str = 'none'             # several processes: 'none' = lr as given, whatever the global batch; 'linear' = lr x number of processes
+    dist_timeout_minutes: float = 30.    # several processes: a process waiting this long for the others fails the run
 
 # %% ../nbs/10_config.ipynb #3993af51
-PRECISIONS = ('fp32', 'bf16')
+PRECISIONS = ('fp32', 'bf16', 'fp16')
+LR_SCALINGS = ('none', 'linear')
 _CHOICES = dict(dataset=DATASETS, pose_net=networks.POSE_KINDS, alternate_schedule=SCHEDULES,
                 l3d_norm=('l1', 'l2'), ep_kind=('point_line', 'symmetric', 'sampson', 'algebraic'), precision=PRECISIONS,
-                epipolar_pairs=('reprojection', 'icp'))
+                epipolar_pairs=('reprojection', 'icp'), lr_scaling=LR_SCALINGS)
 
 def _check_type(name, value, typ):
     if typ is float and isinstance(value, int) and not isinstance(value, bool): return float(value)
@@ -169,13 +174,14 @@ def validate(cfg: TrainConfig | dict) -> TrainConfig:
         raise ValueError(f"policy={c.policy!r} is not valid; choose None (the ablation's own), 'joint' or 'alternate'")
     networks.check_image_size(c.height, c.width)
     for name in ('epochs', 'batch_size', 'num_scales', 'alternate_every', 'lr_step_epochs', 'eval_every', 'icp_subsample',
-                 'log_every'):
+                 'log_every', 'nproc'):
         if getattr(c, name) < 1: raise ValueError(f"{name} must be >= 1, got {getattr(c, name)}")
     for name in ('num_workers', 'steps_per_epoch', 'icp_iters', 'icp_radius', 'lowrank_samples', 'eval_frames', 'ckpt_every_steps',
                  'warmup_steps', 'automask_warmup_steps', 'seed'):
         if getattr(c, name) < 0: raise ValueError(f"{name} must be >= 0, got {getattr(c, name)}")
     if not (0 < c.min_depth < c.max_depth): raise ValueError(f"need 0 < min_depth < max_depth, got {c.min_depth}, {c.max_depth}")
     if not c.lr > 0: raise ValueError(f"lr must be > 0, got {c.lr}")
+    if not c.dist_timeout_minutes > 0: raise ValueError(f"dist_timeout_minutes must be > 0, got {c.dist_timeout_minutes}")
     if not 0 <= c.static_threshold < 1: raise ValueError(f"static_threshold must lie in [0, 1), got {c.static_threshold}")
     if c.lr_warmup_steps < 0: raise ValueError(f"lr_warmup_steps must be >= 0, got {c.lr_warmup_steps}")
     if not (c.pose_init_gain >= 0 and math.isfinite(c.pose_init_gain)):

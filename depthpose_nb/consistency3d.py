@@ -10,6 +10,7 @@ __all__ = ['CONSISTENCY_FORMS', 'computed_source_depth', 'consistency_residual',
 import math
 import torch
 from .geometry import backproject, transform_points, project, sample_image, in_image_mask
+from .distributed import global_count      # masked means over the global batch (26_distributed)
 
 # %% ../nbs/07_consistency3d.ipynb #ba53053d
 def _check_depth(name, d):
@@ -100,5 +101,5 @@ def structural_consistency_loss(depth_t, depths_s, Ts, K, inv_K, form='log', nor
         any_valid = cnt > 0
     valid = any_valid.to(depth_t.dtype)
     if mask is not None: valid = valid * mask.to(depth_t.dtype)
-    loss = (per_pixel * valid).sum() / valid.sum().clamp(min=1)
+    loss = (per_pixel * valid).sum() / global_count(valid.sum())   # the global batch's mean under DDP (26_distributed)
     return loss, per_pixel, valid

@@ -10,6 +10,7 @@ __all__ = ['EPIPOLAR_KINDS', 'NORMALIZATIONS', 'condition_fundamental', 'epipola
 import math
 import torch
 from .geometry import pixel_grid, fundamental_from_pose
+from .distributed import global_count      # masked means over the global batch (26_distributed)
 
 # %% ../nbs/09_epipolar.ipynb #ed0a0a54
 EPIPOLAR_KINDS = ('point_line', 'symmetric', 'sampson', 'algebraic')
@@ -90,7 +91,7 @@ def epipolar_loss(pose_T, K, pix_s, valid, reduce_min=True, kind='point_line', e
     else: per = torch.where(m, d, torch.zeros_like(d)).sum(1) / m.sum(1).clamp_min(1)
     hit = m.any(1)
     per = torch.where(hit, per, torch.zeros_like(per))
-    return per.sum() / hit.sum().clamp_min(1), per
+    return per.sum() / global_count(hit.sum()), per   # the global batch's mean under DDP (26_distributed)
 
 # %% ../nbs/09_epipolar.ipynb #ad6f3ff5
 def hartley_normalize(x, mask, eps=1e-8):

@@ -11,9 +11,9 @@ from . import geometry, photometric, consistency3d, icp, epipolar
 from .config import Ablation, TrainConfig, get_ablation
 
 # %% auto #0
-__all__ = ['SPEC_SETTINGS', 'DEPTH_TERMS', 'POSE_TERMS', 'objective_terms', 'LossSpec', 'loss_spec', 'pose_from_net',
-           'predict_poses', 'motion_depth_stats', 'depth_pyramid', 'reprojection', 'DivergenceError', 'check_finite',
-           'compute_terms', 'objective_names', 'combine']
+__all__ = ['SPEC_SETTINGS', 'AUTOCAST_DTYPES', 'DEPTH_TERMS', 'POSE_TERMS', 'objective_terms', 'LossSpec', 'loss_spec',
+           'pose_from_net', 'predict_poses', 'motion_depth_stats', 'depth_pyramid', 'reprojection', 'DivergenceError',
+           'check_finite', 'compute_terms', 'objective_names', 'combine']
 
 # %% ../nbs/12_losses.ipynb #1bdc8015
 def objective_terms(ab: Ablation, which: str) -> Ablation:
@@ -32,8 +32,8 @@ SPEC_SETTINGS = ('num_scales', 'min_depth', 'max_depth', 'frame_ids', 'l3d_norm'
 class LossSpec:
     """What `compute_terms` computes for one step. Terms (mu L_ph and L_s are always on): `l3d` None or the form of
     Eq. (6) ('log', 'plain', ...), `ep` Eq. (14), `lr` Eq. (12), `sub` Eq. (13); `automask` Eq. (3) with the auto-mask mu.
-    Settings of those terms (`SPEC_SETTINGS`, the TrainConfig fields of the same names and meanings); `bf16` runs the
-    networks under bfloat16 autocast. Build it with `loss_spec`."""
+    Settings of those terms (`SPEC_SETTINGS`, the TrainConfig fields of the same names and meanings); `precision` ('fp32', 'bf16',
+    'fp16') runs the networks under autocast in that dtype (`_Autocast`). Build it with `loss_spec`."""
     l3d: str | None
     ep: bool
     lr: bool
@@ -52,7 +52,7 @@ class LossSpec:
     lowrank_samples: int
     sub_lambda: float
     epipolar_pairs: str = 'reprojection'
-    bf16: bool = False
+    precision: str = 'fp32'
 
     @property
     def needs_epipolar_matrix(self) -> bool: return self.lr or self.sub
@@ -65,7 +65,7 @@ def loss_spec(cfg: TrainConfig, ablation: str | None = None, which: str = 'joint
     """The `LossSpec` of one step of a run with settings `cfg`: the terms of preset `ablation` (default `cfg.ablation`) that
     the objective `which` ('joint', 'depth' = Eq. 16, 'pose' = Eq. 15) contains, Eq. (3) with or without the auto-mask."""
     ab = objective_terms(get_ablation(ablation or cfg.ablation), which)
-    return LossSpec(l3d=ab.l3d, ep=ab.ep, lr=ab.lr, sub=ab.sub, automask=automask, bf16=cfg.precision == 'bf16',
+    return LossSpec(l3d=ab.l3d, ep=ab.ep, lr=ab.lr, sub=ab.sub, automask=automask, precision=cfg.precision,
                     **{k: getattr(cfg, k) for k in SPEC_SETTINGS})
 
 # %% ../nbs/12_losses.ipynb #4e407979
@@ -108,12 +108,15 @@ def depth_pyramid(disps, height, width, min_depth, max_depth):
     return out
 
 # %% ../nbs/12_losses.ipynb #33f9769a
+AUTOCAST_DTYPES = dict(fp32=None, bf16=torch.bfloat16, fp16=torch.float16)
+
 class _Autocast:
-    "Helper: call `net` under bfloat16 autocast when `enabled` and hand back float32 outputs (a tensor or a list of them)."
-    def __init__(self, net, enabled: bool, device_type: str = 'cpu'): self.net, self.enabled, self.device_type = net, enabled, device_type
+    """Helper: call `net` under autocast in `dtype` (None: not at all) and hand back float32 outputs (a tensor or a list
+    of them)."""
+    def __init__(self, net, dtype, device_type: str = 'cpu'): self.net, self.dtype, self.device_type = net, dtype, device_type
     def __call__(self, *a, **k):
-        if not self.enabled: return self.net(*a, **k)
-        with torch.autocast(self.device_type, dtype=torch.bfloat16):
+        if self.dtype is None: return self.net(*a, **k)
+        with torch.autocast(self.device_type, dtype=self.dtype):
             out = self.net(*a, **k)
         return [o.float() for o in out] if isinstance(out, (list, tuple)) else out.float()
 
@@ -167,7 +170,8 @@ def compute_terms(batch: dict, depth_net, pose_net, spec: LossSpec, generator=No
     B, Fn, _, H, W = imgs.shape
     S = Fn - 1
     target, sources = imgs[:, 0], imgs[:, 1:]
-    depth_net, pose_net = _Autocast(depth_net, spec.bf16, imgs.device.type), _Autocast(pose_net, spec.bf16, imgs.device.type)
+    amp = AUTOCAST_DTYPES[spec.precision]
+    depth_net, pose_net = _Autocast(depth_net, amp, imgs.device.type), _Autocast(pose_net, amp, imgs.device.type)
     disps = depth_net(imgs_aug[:, 0])[:spec.num_scales]
     Ts = predict_poses(pose_net, imgs_aug, spec.frame_ids)                    # (B,S,4,4) T_{t->s}
     depths = depth_pyramid(disps, H, W, spec.min_depth, spec.max_depth)

@@ -6,6 +6,7 @@
 from __future__ import annotations
 import torch
 import torch.nn.functional as F
+from .distributed import global_count      # masked means over the global batch (26_distributed)
 
 # %% auto #0
 __all__ = ['ssim', 'ssim_dissimilarity', 'photometric_error', 'min_over_sources', 'identity_errors', 'photometric_loss',
@@ -153,7 +154,7 @@ def photometric_loss(target, warped, sources=None, automask=True, noise=1e-5, ge
     elif reduction == 'mean':
         loss = (maskf * per_pixel).mean()
     else:
-        loss = (maskf * per_pixel).sum() / maskf.sum().clamp(min=1)
+        loss = (maskf * per_pixel).sum() / global_count(maskf.sum())
     return loss, per_pixel, maskf.float()
 
 # %% ../nbs/02_photometric.ipynb #22b8b97c

@@ -4,28 +4,31 @@
 
 # %% ../nbs/13_training.ipynb #e9544552
 from __future__ import annotations
-import contextlib, json, math, os, platform, random, sys, tempfile, time
-from dataclasses import asdict
+import argparse, contextlib, json, math, os, platform, random, sys, tempfile, time, warnings
+from dataclasses import asdict, replace
 from pathlib import Path
 import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from . import photometric
+from . import distributed, photometric
+from .distributed import ProcessInfo
 from .data import OdometrySnippets, atomic_write
 from .evaluate import evaluate_sequences
 from .losses import loss_spec, compute_terms, combine, objective_names, check_finite, DivergenceError
 from .config import (ABLATIONS, get_ablation, SCHEDULES, PRECISIONS, TrainConfig, validate, SMOKE, smoke_config,
-                                 policy_of, resolve_device, data_root)   # ABLATIONS, PRECISIONS, SMOKE, smoke_config, CKPT_FORMAT: used as training.*
+                                 policy_of, resolve_device, data_root, config_from_params)   # ABLATIONS, PRECISIONS, SMOKE, smoke_config, CKPT_FORMAT: used as training.*
 from .checkpoint import (CKPT_FORMAT, architecture, build_networks, set_rng_state, save_checkpoint,
                                      load_checkpoint, read_checkpoint, check_checkpoint_space)
 
 # %% auto #0
-__all__ = ['ODOM_TRAIN', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'EPOCH_LINE_KEYS', 'networks_to_train', 'step_plan',
-           'non_finite_gradients', 'train_step', 'benchmark_settings', 'prepare_data', 'predict_depth', 'evaluate',
-           'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models', 'run_config_record', 'check_out_dir',
-           'resume_differences', 'check_resume', 'trim_log', 'run_lock', 'divergence_message', 'batches_per_epoch',
-           'dry_run', 'progress_interval', 'RunMonitor', 'epoch_line', 'train']
+__all__ = ['ODOM_TRAIN', 'RANK_SEED_STRIDE', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'EPOCH_LINE_KEYS', 'RESUME_STATE',
+           'TRAIN_ENTRY', 'networks_to_train', 'step_plan', 'non_finite_gradients', 'train_step', 'benchmark_settings',
+           'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models',
+           'effective_lr', 'resolve_precision', 'run_config_record', 'check_out_dir', 'resume_differences',
+           'check_resume', 'trim_log', 'run_lock', 'divergence_message', 'batches_per_epoch', 'dry_run',
+           'progress_interval', 'RunMonitor', 'epoch_line', 'resume_position', 'train', 'launch', 'parse_param',
+           'read_params_file', 'main']
 
 # %% ../nbs/13_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -86,31 +89,42 @@ def _terms_with_non_finite_gradient(batch, run, spec, which, net, generator) -> 
     return bad
 
 def train_step(batch, depth_net, pose_net, optimizers: dict, cfg: TrainConfig, train: tuple, generator=None,
-               ablation: str | None = None, automask: bool = True) -> dict:
+               ablation: str | None = None, automask: bool = True, scaler=None) -> dict:
     """Helper (Sec. III-D): one optimisation step of the networks named in `train` ('depth', 'pose' or both), with the
     terms of `ablation` (default `cfg.ablation`), Eq. (3) with (`automask=True`) or without the auto-mask.
     Returns the unweighted terms (floats) and the loss that was minimised. A NaN or inf in the inputs of the sampling
-    (`compute_terms`), in a term or in a gradient raises `DivergenceError` before the optimiser step: nothing is updated."""
+    (`compute_terms`), in a term or in a gradient raises `DivergenceError` before the optimiser step: nothing is updated.
+    Several processes: `depth_net`/`pose_net` are their `distributed.ddp_wrap` wrappers, `batch` this process's shard;
+    the step runs in `distributed.sharded_step` and a net not in `train` runs bare (never through DDP). `scaler`: a
+    `torch.amp.GradScaler` (precision 'fp16'): the loss is scaled; a step whose gradients overflow is skipped and the
+    scale lowered (no network steps, not only the one that overflowed), instead of raising."""
     which = 'joint' if len(train) == 2 else train[0]
     spec = loss_spec(cfg, ablation, which, automask)
     nets = dict(depth=depth_net, pose=pose_net)
+    bare = {n: distributed.unwrap(net) for n, net in nets.items()}
     draws = generator.get_state() if generator is not None else None
-    with contextlib.ExitStack() as stack:                    # the net not in `train` runs forward only (see _Frozen)
-        run = {n: net.train() if n in train else stack.enter_context(_Frozen(net)) for n, net in nets.items()}
+    with contextlib.ExitStack() as stack, distributed.sharded_step():   # the net not in `train` runs forward only (_Frozen)
+        run = {n: net.train() if n in train else stack.enter_context(_Frozen(bare[n])) for n, net in nets.items()}
         terms = compute_terms(batch, run['depth'], run['pose'], spec, generator)
         check_finite({f"loss term {k}": terms[k] for k in objective_names(terms, which)})
         loss = combine(terms, cfg.weights_loss, which)
         for o in optimizers.values(): o.zero_grad(set_to_none=True)     # also the frozen net's: no stale gradients
-        loss.backward()
-        bad_net, bad_params = non_finite_gradients({n: nets[n] for n in train})
-        if bad_net:
+        (scaler.scale(loss) if scaler is not None else loss).backward()  # several processes: DDP averages the gradients
+        for n in train:
+            if scaler is not None: scaler.unscale_(optimizers[n])
+        bad_net, bad_params = non_finite_gradients({n: bare[n] for n in train})
+        if bad_net and scaler is None:
             if generator is not None: generator.set_state(draws)
-            culprits = _terms_with_non_finite_gradient(batch, run, spec, which, nets[bad_net], generator)
+            culprits = _terms_with_non_finite_gradient(batch, {**run, **{n: bare[n] for n in train}}, spec, which,
+                                                       bare[bad_net], generator)
             raise DivergenceError(f"gradient of the {bad_net} network ({len(bad_params)} parameters, e.g. {bad_params[0]}; "
                                   f"terms whose gradient is not finite: {', '.join(culprits) or 'none alone'})")
-        for n in train: optimizers[n].step()
+        if not bad_net:                          # an overflow under the scaler: no network steps, the scale is lowered
+            for n in train: optimizers[n].step() if scaler is None else scaler.step(optimizers[n])
+        if scaler is not None: scaler.update()
     out = {k: float(v.detach()) for k, v in terms.items()}
     out['loss'] = float(loss.detach()); out['trained'] = '+'.join(train)
+    if scaler is not None: out.update(grad_scale=float(scaler.get_scale()), overflow=float(bad_net is not None))
     return out
 
 # %% ../nbs/13_training.ipynb #b744cc50
@@ -192,11 +206,14 @@ def _epoch_order(n: int, seed: int, epoch: int) -> list:
     g = torch.Generator(); g.manual_seed(seed * 100003 + epoch)
     return torch.randperm(n, generator=g).tolist()
 
-def warmup_lr(cfg: TrainConfig, epoch: int, step: int) -> float:
+def warmup_lr(cfg: TrainConfig, epoch: int, step: int, base: float | None = None) -> float:
     """Helper: the learning rate of global `step` (0-based) in `epoch`: StepLR's closed form
-    `lr * gamma**(epoch // lr_step_epochs)`, times `(step + 1) / lr_warmup_steps` during the warm-up."""
-    lr = cfg.lr * cfg.lr_gamma ** (epoch // cfg.lr_step_epochs)
+    `base * gamma**(epoch // lr_step_epochs)` (`base`: `effective_lr`, default `cfg.lr`), times `(step + 1) / lr_warmup_steps`
+    during the warm-up."""
+    lr = (cfg.lr if base is None else base) * cfg.lr_gamma ** (epoch // cfg.lr_step_epochs)
     return lr * min(1., (step + 1) / cfg.lr_warmup_steps) if cfg.lr_warmup_steps else lr
+
+RANK_SEED_STRIDE = 7919    # process r's generator (auto-mask noise, Eq. 12/13 samples): seed + r * this
 
 def _to(batch, device):
     return {k: (v.to(device, non_blocking=True) if torch.is_tensor(v) else v) for k, v in batch.items()}
@@ -226,22 +243,39 @@ def build_models(cfg: TrainConfig, device):
     if cfg.channels_last: dn, pn = dn.to(memory_format=torch.channels_last), pn.to(memory_format=torch.channels_last)
     return dn, pn
 
-def run_config_record(cfg: TrainConfig, device=None) -> dict:
-    "Helper: what config.json records: the resolved config, the ablation's terms, policy and weights, device, versions."
-    ab = get_ablation(cfg.ablation)
+def effective_lr(cfg: TrainConfig, world_size: int = 1) -> float:
+    """Helper: the learning rate the optimisers start from: `cfg.lr`, or with `lr_scaling='linear'` `cfg.lr` x `world_size`
+    (the linear scaling rule of Goyal et al., 2017: the global batch grows with the processes, so does the step)."""
+    return cfg.lr * (world_size if cfg.lr_scaling == 'linear' else 1)
+
+def resolve_precision(cfg: TrainConfig, device) -> TrainConfig:
+    "Helper: `cfg`, with precision 'bf16' on a GPU without bfloat16 turned into 'fp16' (with its gradient scaler) and a warning."
+    if cfg.precision == 'bf16' and torch.device(device).type == 'cuda' and not torch.cuda.is_bf16_supported():
+        warnings.warn(f"{torch.cuda.get_device_name(device)} has no bfloat16: precision='fp16' (float16 autocast with a "
+                      "gradient scaler) instead of 'bf16'")
+        return replace(cfg, precision='fp16')
+    return cfg
+
+def run_config_record(cfg: TrainConfig, device=None, info: ProcessInfo | None = None) -> dict:
+    """Helper: what config.json records: the resolved config, the ablation's terms, policy and weights, device, versions,
+    and the processes (`info`): their number, the global batch and the learning rate the optimisers start from."""
+    ab, info = get_ablation(cfg.ablation), info or ProcessInfo()
     import depthpose_nb
     dev = torch.device(device) if device is not None else None
     return dict(config=asdict(cfg), ablation=dict(name=ab.name, description=ab.description, terms=ab.terms(),
                 policy_in_force=policy_of(cfg)), loss_weights=cfg.weights_loss,
                 device=dict(resolved=str(dev), name=torch.cuda.get_device_name(dev) if dev is not None and dev.type == 'cuda'
                             else platform.processor() or platform.machine(), threads=torch.get_num_threads()),
-                versions=dict(depthpose_nb=depthpose_nb.__version__, torch=torch.__version__, python=platform.python_version()))
+                versions=dict(depthpose_nb=depthpose_nb.__version__, torch=torch.__version__, python=platform.python_version()),
+                processes=dict(world_size=info.world_size, batch_per_process=cfg.batch_size,
+                               global_batch=cfg.batch_size * info.world_size, lr_effective=effective_lr(cfg, info.world_size),
+                               sync_bn=cfg.sync_bn, backend=torch.distributed.get_backend() if info.distributed else None))
 
 # %% ../nbs/13_training.ipynb #e2daf40b
 RUN_FOLDER_ENTRIES = ('config.json', 'metrics.json', 'log.jsonl', 'checkpoints', 'figures', 'summary.md', 'dry_run.json',
-                      'eval_test', 'eval_study', 'tensorboard', 'run.lock')
+                      'eval_test', 'eval_study', 'tensorboard', 'run.lock', 'launch.json')
 RESUME_MAY_DIFFER = ('epochs', 'progress', 'num_workers', 'log_every', 'ckpt_every_steps', 'resume', 'dry_run', 'out_dir',
-                     'init_from', 'device', 'tensorboard')
+                     'init_from', 'device', 'tensorboard', 'nproc', 'dist_timeout_minutes')
 
 def check_out_dir(out_dir) -> Path:
     """Helper: `out_dir` as a Path, after refusing an empty name and an existing folder that is not a run folder (it holds
@@ -335,9 +369,10 @@ def divergence_message(err: DivergenceError, batch: dict, cfg: TrainConfig, step
             "poses), then run again with the same out_dir to resume")
 
 # %% ../nbs/13_training.ipynb #4b7cd884
-def batches_per_epoch(cfg: TrainConfig, n_snippets: int) -> int:
-    "Helper: optimisation steps in one epoch: a full pass (drop_last), capped by `steps_per_epoch` when that is set."
-    n = n_snippets // cfg.batch_size
+def batches_per_epoch(cfg: TrainConfig, n_snippets: int, world_size: int = 1) -> int:
+    """Helper: optimisation steps in one epoch: a full pass (drop_last) in global batches of `batch_size` x `world_size`
+    snippets, capped by `steps_per_epoch` when that is set."""
+    n = n_snippets // (cfg.batch_size * world_size)
     return min(n, cfg.steps_per_epoch) if cfg.steps_per_epoch and n else n
 
 # %% ../nbs/13_training.ipynb #5f8ba62e
@@ -346,13 +381,15 @@ def dry_run(cfg: TrainConfig, steps: int = 3) -> dict:
     the run through `train`'s own loop, in a temporary folder, with the preset's objective from the first step (no
     warm-up: the timing is that of the steps that dominate a run); estimate the epoch time. Writes `dry_run.json` into
     `out_dir`; no checkpoint stays behind."""
-    train_ds, _ = prepare_data(cfg)
-    n_batches = batches_per_epoch(cfg, len(train_ds))
+    info = distributed.process_info()
+    train_ds, _ = distributed.in_turn(lambda: prepare_data(cfg), info)
+    n_batches = batches_per_epoch(cfg, len(train_ds), info.world_size)
     if n_batches == 0: raise ValueError(f"{len(train_ds)} training snippets < batch_size {cfg.batch_size}; lower batch_size")
     with tempfile.TemporaryDirectory(prefix='depthpose_dry_run_') as d:
         train({**asdict(cfg), 'dry_run': False, 'out_dir': d, 'resume': False, 'eval_untrained': False, 'log_every': 1,
                'ckpt_every_steps': 0, 'warmup_steps': 0, 'automask_warmup_steps': 0, 'progress': False,
                'epochs': -(-steps // n_batches) + 1, 'eval_every': 10**9}, max_steps=steps)
+        if not info.is_main: return {}                         # rank 0 writes the report
         log = [json.loads(l) for l in (Path(d) / 'log.jsonl').read_text().splitlines()]
     device = resolve_device(cfg.device)
     times = [r['seconds'] for r in log]; steady = times[1:] or times
@@ -421,105 +458,232 @@ def epoch_line(epoch: int, rec: dict) -> str:
     return f"epoch {epoch}: loss {rec['train']['loss']:.4f}{shown}  ({rec['seconds']:.0f} s)"
 
 # %% ../nbs/13_training.ipynb #b3ab84c4
+RESUME_STATE = ('history', 'epoch', 'step', 'batch_in_epoch', 'rng', 'global_batch', 'world_size', 'lr_base', 'grad_scaler')
+
+def resume_position(batch_in_epoch: int, saved_global_batch: int, global_batch: int) -> tuple:
+    """Helper: `(global batches of the epoch to skip, note)` when a checkpoint taken after `batch_in_epoch` global batches
+    of `saved_global_batch` snippets resumes with global batches of `global_batch` (another number of processes): the
+    snippets already trained, in whole new batches; the note says how many snippets are trained again when they do not
+    divide."""
+    done = batch_in_epoch * saved_global_batch
+    skip = done // global_batch
+    again = done - skip * global_batch
+    note = (f" ({again} snippet(s) of this epoch are trained again: the checkpoint's global batch was {saved_global_batch}, "
+            f"now {global_batch})") if again else ''
+    return skip, note
+
 def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
     """Train (or resume) the run `cfg.out_dir` and evaluate it; returns the metrics dict also written to metrics.json.
-    `max_steps` stops after that many optimisation steps in this call (for tests and timing), checkpointing first."""
+    `max_steps` stops after that many optimisation steps in this call (for tests and timing), checkpointing first.
+    `cfg.nproc` > 1 in a process that torchrun did not start: starts `launch(cfg)` (torchrun, `nproc` processes) and
+    returns its metrics. Started by torchrun: this process trains its shard of every global batch (26_distributed)."""
     cfg = validate(cfg)
+    info = distributed.process_info()
+    if cfg.nproc > 1 and not info.distributed: return launch(cfg, max_steps)
     device = resolve_device(cfg.device)
+    info = distributed.init_distributed(device.type, cfg.dist_timeout_minutes)
+    device = distributed.process_device(device, info)
+    cfg = resolve_precision(cfg, device)
     out = check_out_dir(cfg.out_dir)                           # before any work: a foreign folder, a run with other settings
     last = out / 'checkpoints' / 'last.pt'
-    check_resume(cfg, last)
-    if cfg.init_from and not (cfg.resume and last.exists()):
+    if info.is_main: check_resume(cfg, last)                   # rank 0 owns the run folder (others may not see it)
+    if cfg.init_from and info.is_main and not (cfg.resume and last.exists()):
         read_checkpoint(cfg.init_from)                         # a missing or bad init_from fails now, not after the data
-    if not cfg.dry_run:                                          # room for the checkpoints still to be written
+    if not cfg.dry_run and info.is_main:                       # room for the checkpoints still to be written
         check_checkpoint_space(out, architecture(cfg), max(cfg.epochs - len(list(out.glob('checkpoints/epoch_*.pt'))), 0))
-    out.mkdir(parents=True, exist_ok=True)
-    with run_lock(out):                                          # one run at a time in a folder
-        return _train(cfg, device, out, max_steps)
+    if info.is_main: out.mkdir(parents=True, exist_ok=True)
+    with run_lock(out) if info.is_main else contextlib.nullcontext():   # one run at a time in a folder
+        return _train(cfg, device, out, max_steps, info)
 
-def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None) -> dict:
-    "Helper: `train` in its checked and locked run folder."
-    (out / 'checkpoints').mkdir(exist_ok=True)
+def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: ProcessInfo) -> dict:
+    "Helper: `train` in its checked and locked run folder; rank 0 writes and evaluates, every process trains its shard."
+    main = info.is_main
+    if main: (out / 'checkpoints').mkdir(exist_ok=True)
     if cfg.dry_run: return dry_run(cfg)
     random.seed(cfg.seed); np.random.seed(cfg.seed); torch.manual_seed(cfg.seed)
-    train_ds, tests = prepare_data(cfg)
+    train_ds, tests = distributed.in_turn(lambda: prepare_data(cfg), info)
     depth_net, pose_net = build_models(cfg, device)
-    optimizers = dict(depth=torch.optim.Adam(depth_net.parameters(), cfg.lr, betas=(0.9, 0.999)),
-                      pose=torch.optim.Adam(pose_net.parameters(), cfg.lr, betas=(0.9, 0.999)))
+    if info.distributed and cfg.sync_bn: distributed.convert_batchnorm(depth_net); distributed.convert_batchnorm(pose_net)
+    lr0 = effective_lr(cfg, info.world_size)
+    optimizers = dict(depth=torch.optim.Adam(depth_net.parameters(), lr0, betas=(0.9, 0.999)),
+                      pose=torch.optim.Adam(pose_net.parameters(), lr0, betas=(0.9, 0.999)))
     schedulers = {k: torch.optim.lr_scheduler.StepLR(o, cfg.lr_step_epochs, cfg.lr_gamma) for k, o in optimizers.items()}
+    scaler = torch.amp.GradScaler(device.type) if cfg.precision == 'fp16' else None
+    G = cfg.batch_size * info.world_size                       # the global batch
     history, epoch0, step, skip = [], 0, 0, 0
-    gen = torch.Generator(device=device); gen.manual_seed(cfg.seed)      # auto-mask noise, Eq. (12)/(13) sampling
+    gen = torch.Generator(device=device); gen.manual_seed(cfg.seed + RANK_SEED_STRIDE * info.rank)   # auto-mask noise, Eq. (12)/(13) sampling
     last = out / 'checkpoints' / 'last.pt'
-    if cfg.init_from and not (cfg.resume and last.exists()):
+    resuming = distributed.broadcast_object(bool(main and cfg.resume and last.exists()))
+    if cfg.init_from and not resuming and main:
         load_checkpoint(cfg.init_from, cfg, depth_net, pose_net)             # weights only (e.g. CS -> K fine-tuning)
         print(f"initialised the networks from {cfg.init_from}")
-    if cfg.resume and last.exists():
-        st = load_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers)
-        history, epoch0, step, skip = st['history'], st['epoch'], st['step'], st['batch_in_epoch']
+    if resuming:
+        st = load_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers) if main else None
+        st = distributed.broadcast_object(dict(optimizers={k: o.state_dict() for k, o in optimizers.items()},
+                                               **{k: st[k] for k in RESUME_STATE if k in st}) if main else None)
+        if not main:
+            for k, o in optimizers.items(): o.load_state_dict(st['optimizers'][k])
+        history, epoch0, step = st['history'], st['epoch'], st['step']
+        skip, note = resume_position(st['batch_in_epoch'], st.get('global_batch', cfg.batch_size), G)
         set_rng_state(st['rng'], gen)
-        trim_log(out / 'log.jsonl', step)                   # steps logged after this checkpoint are trained again
-        print(f"resuming {last}: epoch {epoch0}, step {step}, batch {skip} of the epoch")
-    _write_json(out / 'config.json', run_config_record(cfg, device))
-    mon = RunMonitor(cfg, out, tests, step)
+        if info.rank: gen.manual_seed(cfg.seed + RANK_SEED_STRIDE * info.rank + step)   # only rank 0's draws are saved
+        if st.get('lr_base', lr0) != lr0:                     # another number of processes under lr_scaling='linear'
+            for o, s in zip(optimizers.values(), schedulers.values()):
+                for g in o.param_groups: g['lr'] = warmup_lr(cfg, epoch0, step, lr0)
+                s.base_lrs = [lr0] * len(o.param_groups)
+        if scaler is not None and st.get('grad_scaler'): scaler.load_state_dict(st['grad_scaler'])
+        if main:
+            trim_log(out / 'log.jsonl', step)                   # steps logged after this checkpoint are trained again
+            print(f"resuming {last}: epoch {epoch0}, step {step}, batch {skip} of the epoch{note}")
+    if info.distributed and (resuming or cfg.init_from):     # rank 0 read the weights and BatchNorm statistics: to all
+        states = distributed.broadcast_object(dict(depth=depth_net.state_dict(), pose=pose_net.state_dict()) if main else None)
+        if not main: depth_net.load_state_dict(states['depth']); pose_net.load_state_dict(states['pose'])
+    nets = dict(depth=distributed.ddp_wrap(depth_net, device, outputs=cfg.num_scales if cfg.num_scales < 4 else None),
+                pose=distributed.ddp_wrap(pose_net, device))   # several processes: rank 0's weights in every process
+    if main: _write_json(out / 'config.json', run_config_record(cfg, device, info))
+    mon = RunMonitor(cfg if main else replace(cfg, tensorboard=False), out, tests, step)
     if not history and tests and cfg.eval_untrained:           # epoch 0: the untrained networks, the reference for "learns"
-        history.append(dict(epoch=0, step=0, test=evaluate(depth_net, pose_net, tests, cfg, device, cfg.eval_frames)))
-        mon.test(0, history[-1]['test'], depth_net, device)
-    n_batches = batches_per_epoch(cfg, len(train_ds))
-    if n_batches == 0: raise ValueError(f"{len(train_ds)} training snippets < batch_size {cfg.batch_size}; lower batch_size")
-    steps_done, log, epoch, pos, latest = 0, open(out / 'log.jsonl', 'a'), epoch0, skip, {}
+        if main:
+            history.append(dict(epoch=0, step=0, test=evaluate(depth_net, pose_net, tests, cfg, device, cfg.eval_frames)))
+            mon.test(0, history[-1]['test'], depth_net, device)
+        distributed.barrier()
+    n_batches = batches_per_epoch(cfg, len(train_ds), info.world_size)
+    if n_batches == 0:
+        raise ValueError(f"{len(train_ds)} training snippets < the global batch {G} ({info.world_size} process(es) x "
+                         f"batch_size {cfg.batch_size}); lower batch_size or use fewer processes")
+    steps_done, epoch, pos, latest = 0, epoch0, skip, {}
+    log = open(out / 'log.jsonl', 'a') if main else None
+    extra = lambda: dict(global_batch=G, world_size=info.world_size, lr_base=lr0,
+                         **(dict(grad_scaler=scaler.state_dict()) if scaler is not None else {}))
+    save_last = lambda ep, b: (save_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers, ep, step, b, history, gen,
+                                               extra()) if main else None)
     try:
         for epoch in range(epoch0, cfg.epochs):
             train_ds.set_epoch(epoch)
-            order = _epoch_order(len(train_ds), cfg.seed, epoch)[:n_batches * cfg.batch_size]
-            loader = torch.utils.data.DataLoader(train_ds, batch_size=cfg.batch_size, sampler=order[skip * cfg.batch_size:],
-                                                 num_workers=cfg.num_workers, drop_last=True)
+            order = _epoch_order(len(train_ds), cfg.seed, epoch)[:n_batches * G]
+            loader = torch.utils.data.DataLoader(train_ds, batch_size=cfg.batch_size, num_workers=cfg.num_workers, drop_last=True,
+                                                 sampler=distributed.shard_batches(order, cfg.batch_size, info, start=skip))
             sums, counts, t0 = {}, {}, time.time()
             bar = tqdm(loader, total=n_batches - skip, desc=f'epoch {epoch + 1}/{cfg.epochs} [{cfg.ablation}]',
-                       disable=not cfg.progress, leave=False, mininterval=progress_interval())
+                       disable=not (cfg.progress and main), leave=False, mininterval=progress_interval())
             for b, batch in enumerate(bar, start=skip):
                 if cfg.lr_warmup_steps and step <= cfg.lr_warmup_steps:      # and once after it: back to the schedule
                     for o in optimizers.values():
-                        for g in o.param_groups: g['lr'] = warmup_lr(cfg, epoch, step)
+                        for g in o.param_groups: g['lr'] = warmup_lr(cfg, epoch, step, lr0)
                 plan, t_step = step_plan(cfg, step, epoch), time.perf_counter()
                 try:
-                    r = train_step(_to(batch, device), depth_net, pose_net, optimizers, cfg, plan['which'], gen,
-                                   ablation=plan['ablation'], automask=plan['automask'])
+                    r = train_step(_to(batch, device), nets['depth'], nets['pose'], optimizers, cfg, plan['which'], gen,
+                                   ablation=plan['ablation'], automask=plan['automask'], scaler=scaler)
                 except DivergenceError as e:          # nothing of this step applied; last.pt is the last good state
                     raise DivergenceError(e.what, e.samples, divergence_message(e, batch, cfg, step + 1, epoch, b, n_batches, last)) from None
                 r['seconds'] = time.perf_counter() - t_step          # float(loss) in train_step waits for the device
+                r = distributed.mean_over_processes(r, device)      # the global batch's terms (26_distributed)
                 step += 1; steps_done += 1; pos = b + 1
                 for k, v in r.items():
                     if isinstance(v, float): sums[k] = sums.get(k, 0.) + v; counts[k] = counts.get(k, 0) + 1
                 bar.set_postfix(loss=f"{r['loss']:.4f}", ph=f"{r['ph']:.4f}", refresh=False)
                 latest.update(r)                 # alternating steps compute different terms: log each one's latest value
-                if step % cfg.log_every == 0:
+                if main and step % cfg.log_every == 0:
                     log.write(json.dumps(dict(step=step, epoch=epoch, **latest)) + '\n'); log.flush(); mon.step(step, latest, optimizers)
-                if cfg.ckpt_every_steps and step % cfg.ckpt_every_steps == 0:
-                    save_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers, epoch, step, b + 1, history, gen)
+                if cfg.ckpt_every_steps and step % cfg.ckpt_every_steps == 0: save_last(epoch, b + 1)
                 if max_steps and steps_done >= max_steps:
-                    save_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers, epoch, step, b + 1, history, gen)
-                    return dict(history=history, stopped_at=step)
+                    save_last(epoch, b + 1)
+                    return distributed.broadcast_object(dict(history=history, stopped_at=step))
             skip = pos = 0
             for s in schedulers.values(): s.step()
             rec = dict(epoch=epoch + 1, step=step, seconds=time.time() - t0, lr=optimizers['depth'].param_groups[0]['lr'],
                        train={k: sums[k] / counts[k] for k in sums})
-            if (epoch + 1) % cfg.eval_every == 0 or epoch + 1 == cfg.epochs:
+            if main and ((epoch + 1) % cfg.eval_every == 0 or epoch + 1 == cfg.epochs):
                 rec['test'] = evaluate(depth_net, pose_net, tests, cfg, device, cfg.eval_frames)
                 mon.test(step, rec['test'], depth_net, device)
             history.append(rec)
-            save_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers, epoch + 1, step, 0, history, gen)
-            save_checkpoint(out / 'checkpoints' / f'epoch_{epoch + 1:02d}.pt', cfg, depth_net, pose_net, epoch=epoch + 1, step=step)
-            _write_json(out / 'metrics.json', dict(config=asdict(cfg), history=history))
-            if cfg.progress:
-                print(epoch_line(epoch + 1, rec))
+            if main:
+                save_last(epoch + 1, 0)
+                save_checkpoint(out / 'checkpoints' / f'epoch_{epoch + 1:02d}.pt', cfg, depth_net, pose_net, epoch=epoch + 1, step=step)
+                _write_json(out / 'metrics.json', dict(config=asdict(cfg), history=history))
+                if cfg.progress: print(epoch_line(epoch + 1, rec))
+            distributed.barrier()                                # the others wait for rank 0's test and files
     except KeyboardInterrupt:
-        save_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers, epoch, step, pos, history, gen)
-        print(f"interrupted: saved {last}; run again with the same out_dir to resume")
+        save_last(epoch, pos)
+        if main: print(f"interrupted: saved {last}; run again with the same out_dir to resume")
         raise
     finally:
-        log.close(); mon.close()
-    if not history or 'test' not in history[-1]:          # resumed a finished run: evaluate again
+        if log is not None: log.close()
+        mon.close()
+    if main and (not history or 'test' not in history[-1]):    # resumed a finished run: evaluate again
         history.append(dict(epoch=cfg.epochs, step=step, test=evaluate(depth_net, pose_net, tests, cfg, device, cfg.eval_frames)))
-    result = dict(config=asdict(cfg), history=history, final=history[-1]['test'])
-    _write_json(out / 'metrics.json', result)
-    return result
+    result = dict(config=asdict(cfg), history=history, final=history[-1]['test']) if main else None
+    if main: _write_json(out / 'metrics.json', result)
+    return distributed.broadcast_object(result)
+
+# %% ../nbs/13_training.ipynb #c60e0942
+TRAIN_ENTRY = "import sys; from depthpose_nb.training import main; sys.exit(main())"
+
+def launch(cfg: TrainConfig, max_steps: int | None = None) -> dict:
+    """Start the run `cfg` in `cfg.nproc` processes on this node with torchrun (`distributed.torchrun_command`; each runs
+    `main --config OUT/launch.json`), print their output as it comes and return the metrics rank 0 wrote (with
+    `max_steps`: the history and step of its last checkpoint). A process that fails stops the others (torchrun); the
+    error gives torchrun's report, which names the failing rank and its error."""
+    out = check_out_dir(cfg.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    spec = out / 'launch.json'
+    _write_json(spec, asdict(cfg))
+    args = [sys.executable, '-c', TRAIN_ENTRY, '--config', str(spec)] + (['--max-steps', str(max_steps)] if max_steps else [])
+    print(f"starting {cfg.nproc} processes: torchrun --nproc_per_node {cfg.nproc} depthpose-train --config {spec}")
+    rc, tail = distributed.run_streaming(distributed.torchrun_command(args, cfg.nproc, no_python=True))
+    if rc != 0:
+        raise RuntimeError(f"the {cfg.nproc}-process run {out} failed (torchrun exit code {rc}). torchrun's report:\n"
+                           + '\n'.join(tail[-30:]) + f"\nFix the cause, then run again with the same out_dir: it resumes "
+                           f"from {out / 'checkpoints' / 'last.pt'} (if a checkpoint was written)")
+    if max_steps:
+        st = read_checkpoint(out / 'checkpoints' / 'last.pt')
+        return dict(history=st['history'], stopped_at=st['step'])
+    return json.loads((out / 'metrics.json').read_text())
+
+def parse_param(value: str):
+    """Helper: a `-p NAME VALUE` value as papermill's `-p` reads it, plus lists and dicts: JSON where it parses (4, 1e-4,
+    true, [0, -1, 1], {"ep": 0.002}), True / False / None, else the text itself."""
+    if value in ('True', 'False', 'None'): return {'True': True, 'False': False, 'None': None}[value]
+    try: return json.loads(value)
+    except json.JSONDecodeError: return value
+
+def read_params_file(path) -> dict:
+    "Helper: the settings in JSON file `path`: a dict of TrainConfig fields, or a run's config.json (its 'config' entry)."
+    try: rec = json.loads(Path(path).read_text())
+    except FileNotFoundError: raise FileNotFoundError(f"--config {path}: no such file") from None
+    except json.JSONDecodeError as e: raise ValueError(f"--config {path} is not JSON ({e})") from None
+    if not isinstance(rec, dict): raise ValueError(f"--config {path} must hold a JSON object of settings, got {type(rec).__name__}")
+    return rec['config'] if isinstance(rec.get('config'), dict) and 'ablation' in rec else rec
+
+def main(argv: list | None = None) -> int:
+    """`depthpose-train`: train one run with the parameters of nbs/train.ipynb, from `--config FILE` and `-p NAME VALUE`
+    pairs (later ones win). Started by torchrun (`torchrun --nproc_per_node N --no-python depthpose-train ...`) each
+    process trains its shard; `-p nproc N` starts the N processes itself."""
+    ap = argparse.ArgumentParser(prog='depthpose-train', description=main.__doc__.split('\n')[0].split(': ', 1)[1],
+                                 epilog="examples:\n  depthpose-train -p ablation full -p out_dir runs/full\n"
+                                        "  depthpose-train -p smoke True -p nproc 2 -p out_dir runs/smoke2\n"
+                                        "  torchrun --nproc_per_node 4 --no-python depthpose-train --config run.json\n"
+                                        "parameters: the fields of depthpose_nb.config.TrainConfig (nbs/train.ipynb lists them)",
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--config', help="JSON file: a dict of settings, or a run's config.json")
+    ap.add_argument('-p', '--param', nargs=2, action='append', default=[], metavar=('NAME', 'VALUE'),
+                    help='one setting, as papermill -p (JSON values parse: 4, 1e-4, True, "[0,-1,1]")')
+    ap.add_argument('--max-steps', type=int, default=None, help=argparse.SUPPRESS)     # tests: stop after N steps
+    a = ap.parse_args(argv)
+    try:
+        params = read_params_file(a.config) if a.config else {}
+        params.update({k: parse_param(v) for k, v in a.param})
+        cfg = config_from_params(params)
+    except (ValueError, FileNotFoundError) as e: ap.error(str(e))
+    if cfg.nproc > 1 and not distributed.process_info().distributed:        # start the processes, report their failure
+        try: launch(cfg, a.max_steps)
+        except RuntimeError as e: print(f"depthpose-train: error: {e}", file=sys.stderr); return 1
+        return 0
+    from torch.distributed.elastic.multiprocessing.errors import record     # torchrun's report shows a rank's error
+    res = record(train)(cfg, a.max_steps)
+    if torch.distributed.is_initialized(): torch.distributed.destroy_process_group()
+    if distributed.process_info().is_main and 'final' in res:
+        m = res['final'].get('mean', {})
+        print(f"done: {Path(cfg.out_dir) / 'metrics.json'}" +
+              ''.join(f"  {label} {m[k]:.{d}f}" for k, label, d in EPOCH_LINE_KEYS if m.get(k) is not None))
+    return 0
