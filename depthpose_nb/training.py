@@ -4,7 +4,7 @@
 
 # %% ../nbs/13_training.ipynb #e9544552
 from __future__ import annotations
-import argparse, contextlib, json, math, os, platform, random, sys, tempfile, time, warnings
+import argparse, contextlib, json, math, os, platform, random, shlex, sys, tempfile, time, warnings
 from dataclasses import asdict, replace
 from pathlib import Path
 import numpy as np
@@ -110,8 +110,8 @@ def train_step(batch, depth_net, pose_net, optimizers: dict, cfg: TrainConfig, t
         loss = combine(terms, cfg.weights_loss, which)
         for o in optimizers.values(): o.zero_grad(set_to_none=True)     # also the frozen net's: no stale gradients
         (scaler.scale(loss) if scaler is not None else loss).backward()  # several processes: DDP averages the gradients
-        for n in train:
-            if scaler is not None: scaler.unscale_(optimizers[n])
+        if scaler is not None:
+            for n in train: scaler.unscale_(optimizers[n])
         bad_net, bad_params = non_finite_gradients({n: bare[n] for n in train})
         if bad_net and scaler is None:
             if generator is not None: generator.set_state(draws)
@@ -458,7 +458,7 @@ def epoch_line(epoch: int, rec: dict) -> str:
     return f"epoch {epoch}: loss {rec['train']['loss']:.4f}{shown}  ({rec['seconds']:.0f} s)"
 
 # %% ../nbs/13_training.ipynb #b3ab84c4
-RESUME_STATE = ('history', 'epoch', 'step', 'batch_in_epoch', 'rng', 'global_batch', 'world_size', 'lr_base', 'grad_scaler')
+RESUME_STATE = ('history', 'epoch', 'step', 'batch_in_epoch', 'rng', 'global_batch', 'lr_base', 'grad_scaler')   # what every process needs
 
 def resume_position(batch_in_epoch: int, saved_global_batch: int, global_batch: int) -> tuple:
     """Helper: `(global batches of the epoch to skip, note)` when a checkpoint taken after `batch_in_epoch` global batches
@@ -621,7 +621,7 @@ TRAIN_ENTRY = "import sys; from depthpose_nb.training import main; sys.exit(main
 
 def launch(cfg: TrainConfig, max_steps: int | None = None) -> dict:
     """Start the run `cfg` in `cfg.nproc` processes on this node with torchrun (`distributed.torchrun_command`; each runs
-    `main --config OUT/launch.json`), print their output as it comes and return the metrics rank 0 wrote (with
+    `main --config OUT/launch.json` through `TRAIN_ENTRY`, which needs no installed console script), print their output as it comes and return the metrics rank 0 wrote (with
     `max_steps`: the history and step of its last checkpoint). A process that fails stops the others (torchrun); the
     error gives torchrun's report, which names the failing rank and its error."""
     out = check_out_dir(cfg.out_dir)
@@ -629,8 +629,9 @@ def launch(cfg: TrainConfig, max_steps: int | None = None) -> dict:
     spec = out / 'launch.json'
     _write_json(spec, asdict(cfg))
     args = [sys.executable, '-c', TRAIN_ENTRY, '--config', str(spec)] + (['--max-steps', str(max_steps)] if max_steps else [])
-    print(f"starting {cfg.nproc} processes: torchrun --nproc_per_node {cfg.nproc} depthpose-train --config {spec}")
-    rc, tail = distributed.run_streaming(distributed.torchrun_command(args, cfg.nproc, no_python=True))
+    cmd = distributed.torchrun_command(args, cfg.nproc, no_python=True)
+    print(f"starting {cfg.nproc} processes: {shlex.join(cmd)}")
+    rc, tail = distributed.run_streaming(cmd)
     if rc != 0:
         raise RuntimeError(f"the {cfg.nproc}-process run {out} failed (torchrun exit code {rc}). torchrun's report:\n"
                            + '\n'.join(tail[-30:]) + f"\nFix the cause, then run again with the same out_dir: it resumes "
