@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# GPU check, one call on a CUDA machine (about 5-8 minutes; with 2+ GPUs part 4 adds up to 4), from the repository root:
+# GPU check, one call on a CUDA machine (about 6-10 minutes; with 2+ GPUs part 5 adds up to 4), from the repository root:
 #
 #     bash benchmarks/gpu_check.sh [OUT_DIR]          # default runs/gpu_check; PY=python to use another interpreter
 #
 # 1. the notebook cells flagged `#| cuda` (nbdev_test --flags cuda) of every notebook that has them;
 # 2. benchmarks/step_time.py for baseline and full at 640x192, batch 4, in fp32 and in bf16 (ratios: full / baseline);
-# 3. a smoke training run of nbs/train.ipynb on the GPU (papermill, -p device cuda);
-# 4. with 2 or more GPUs: the same smoke run in 2 processes (depthpose-train -p nproc 2: torchrun, DDP, NCCL).
+# 3. step_time.py in fp32 for baseline and full, eager and with compile=inductor (4 warm-up steps: the compiling ones);
+# 4. a smoke training run of nbs/train.ipynb on the GPU (papermill, -p device cuda);
+# 5. with 2 or more GPUs: the same smoke run in 2 processes (depthpose-train -p nproc 2: torchrun, DDP, NCCL).
 # Everything lands in OUT_DIR/gpu_check.json (each part: ok, seconds, and its numbers or the tail of its output);
 # a part that fails does not stop the others.
 set -uo pipefail
@@ -27,6 +28,9 @@ for prec in fp32 bf16; do
   part "step_time_$prec" 150 "$PY" benchmarks/step_time.py --device cuda --height 192 --width 640 --batch-size 4 \
        --steps 6 --warmup 2 --presets baseline full --precision "$prec" --out "$OUT/step_time_$prec.json"
 done
+part step_time_compile 240 "$PY" benchmarks/step_time.py --device cuda --height 192 --width 640 --batch-size 4 \
+     --steps 6 --warmup 4 --presets baseline full baseline:compile=inductor full:compile=inductor \
+     --out "$OUT/step_time_compile.json"
 part smoke_train 150 "$BIN/papermill" nbs/train.ipynb "$OUT/smoke_train.ipynb" -p smoke True -p device cuda \
      -p out_dir "$OUT/smoke_run" -p data_path "$OUT/data/synthetic"
 if [ "$(nvidia-smi -L 2>/dev/null | wc -l)" -ge 2 ]; then
@@ -45,6 +49,8 @@ for st in sorted(out.glob('*.status.json')):
         t = json.loads(num.read_text()); p = t.get('presets', {})
         rec['median_s'] = {k: v['median_s'] for k, v in p.items()}
         if 'baseline' in p and 'full' in p: rec['full_over_baseline'] = p['full']['median_s'] / p['baseline']['median_s']
+        rec['compiled_over_eager'] = {k: p[f'{k}:compile=inductor']['median_s'] / v['median_s'] for k, v in p.items()
+                                      if f'{k}:compile=inductor' in p}
     if name in ('smoke_train', 'ddp_smoke_train'):
         run = out / ('smoke_run' if name == 'smoke_train' else 'ddp_smoke_run')
         if (run / 'metrics.json').exists(): rec['final_mean'] = json.loads((run / 'metrics.json').read_text())['final']['mean']

@@ -12,9 +12,9 @@ import torch
 from . import networks
 
 # %% auto #0
-__all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'PRECISIONS', 'LR_SCALINGS', 'SMOKE', 'OPTIONAL_FIELDS',
-           'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate', 'smoke_config', 'data_root',
-           'policy_of', 'resolve_device', 'config_from_params']
+__all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'PRECISIONS', 'LR_SCALINGS', 'COMPILE_BACKENDS', 'SMOKE',
+           'OPTIONAL_FIELDS', 'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate', 'smoke_config',
+           'data_root', 'policy_of', 'resolve_device', 'config_from_params']
 
 # %% ../nbs/10_config.ipynb #5308158f
 @dataclass(frozen=True)
@@ -130,6 +130,7 @@ class TrainConfig:
     tensorboard: bool = True             # TensorBoard event files in out_dir/tensorboard (losses, lr, step time, test metrics, depth maps)
     log_every: int = 10                  # log.jsonl: one line (every term, motion_depth_stats) every N steps
     channels_last: bool = True           # networks in channels-last memory layout (the same function; faster convolutions on CPU)
+    compile: str = 'off'                 # 'off' | 'inductor': torch.compile the networks in place (generated kernels) | 'aot_eager': traced, no code generation
     precision: str = 'fp32'              # 'fp32' | 'bf16' | 'fp16': the networks under autocast in that dtype; losses and geometry stay float32 (fp16: with a gradient scaler)
     nproc: int = 1                       # processes on this node; > 1: the notebook and depthpose-train start them with torchrun (26_distributed)
     sync_bn: bool = True                 # several processes: BatchNorm statistics over the global batch (False: each process's own shard)
@@ -139,9 +140,11 @@ class TrainConfig:
 # %% ../nbs/10_config.ipynb #3993af51
 PRECISIONS = ('fp32', 'bf16', 'fp16')
 LR_SCALINGS = ('none', 'linear')
+COMPILE_BACKENDS = ('off', 'inductor', 'aot_eager')
 _CHOICES = dict(dataset=DATASETS, pose_net=networks.POSE_KINDS, alternate_schedule=SCHEDULES,
                 l3d_norm=('l1', 'l2'), ep_kind=('point_line', 'symmetric', 'sampson', 'algebraic'), precision=PRECISIONS,
-                epipolar_pairs=('reprojection', 'icp'), lr_scaling=LR_SCALINGS)
+                epipolar_pairs=('reprojection', 'icp'), lr_scaling=LR_SCALINGS,
+                compile=COMPILE_BACKENDS)
 
 def _check_type(name, value, typ):
     if typ is float and isinstance(value, int) and not isinstance(value, bool): return float(value)
@@ -182,6 +185,9 @@ def validate(cfg: TrainConfig | dict) -> TrainConfig:
     if not (0 < c.min_depth < c.max_depth): raise ValueError(f"need 0 < min_depth < max_depth, got {c.min_depth}, {c.max_depth}")
     if not c.lr > 0: raise ValueError(f"lr must be > 0, got {c.lr}")
     if not c.dist_timeout_minutes > 0: raise ValueError(f"dist_timeout_minutes must be > 0, got {c.dist_timeout_minutes}")
+    if c.compile != 'off' and not hasattr(torch.nn.Module, 'compile'):
+        raise ValueError(f"compile={c.compile!r} needs torch 2.2 or newer (nn.Module.compile); this is torch {torch.__version__}: "
+                         "use compile='off' or upgrade torch")
     if not 0 <= c.static_threshold < 1: raise ValueError(f"static_threshold must lie in [0, 1), got {c.static_threshold}")
     if c.lr_warmup_steps < 0: raise ValueError(f"lr_warmup_steps must be >= 0, got {c.lr_warmup_steps}")
     if not (c.pose_init_gain >= 0 and math.isfinite(c.pose_init_gain)):

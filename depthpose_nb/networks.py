@@ -297,12 +297,18 @@ def check_image_size(height: int, width: int, multiple: int = 32, minimum: int =
                          f"be multiples of {multiple} and at least {minimum}. Nearest valid sizes: {hint}. "
                          "Resize or crop the images (e.g. 640x192 or 416x128) and scale the intrinsics accordingly.")
 
+def _compiling() -> bool:
+    "helper: True while TorchDynamo traces the code (torch.compile)."
+    f = getattr(torch.compiler, 'is_compiling', None) or getattr(torch._dynamo, 'is_compiling', None)
+    return bool(f and f())
+
 def check_images(x: torch.Tensor, name: str = 'img', channels: int = 3, tol: float = 0.05):
-    "helper: raise ValueError unless `x` is a float (B,channels,H,W) tensor with values in [0,1] (+- tol)."
+    """helper: raise ValueError unless `x` is a float (B,channels,H,W) tensor with values in [0,1] (+- tol). Inside
+    torch.compile only the shape and dtype are checked: the value check is a branch on data, which would split the graph."""
     if not torch.is_tensor(x) or x.ndim != 4 or x.shape[1] != channels or not x.is_floating_point():
         desc = f"{tuple(x.shape)} {x.dtype}" if torch.is_tensor(x) else type(x).__name__
         raise ValueError(f"{name} must be a float tensor (B, {channels}, H, W), got {desc}")
-    if x.numel():
+    if x.numel() and not _compiling():
         lo, hi = torch.aminmax(x.detach())
         if lo < -tol or hi > 1 + tol:
             raise ValueError(f"{name} values must lie in [0, 1], got [{lo.item():.3g}, {hi.item():.3g}]; "

@@ -26,9 +26,9 @@ __all__ = ['ODOM_TRAIN', 'RANK_SEED_STRIDE', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_D
            'TRAIN_ENTRY', 'networks_to_train', 'step_plan', 'non_finite_gradients', 'train_step', 'benchmark_settings',
            'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models',
            'effective_lr', 'resolve_precision', 'run_config_record', 'check_out_dir', 'resume_differences',
-           'check_resume', 'trim_log', 'run_lock', 'divergence_message', 'batches_per_epoch', 'dry_run',
-           'progress_interval', 'RunMonitor', 'epoch_line', 'resume_position', 'train', 'launch', 'parse_param',
-           'read_params_file', 'main']
+           'check_resume', 'trim_log', 'run_lock', 'divergence_message', 'batches_per_epoch', 'compile_networks',
+           'dry_run', 'progress_interval', 'RunMonitor', 'epoch_line', 'resume_position', 'train', 'launch',
+           'parse_param', 'read_params_file', 'main']
 
 # %% ../nbs/13_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -275,7 +275,7 @@ def run_config_record(cfg: TrainConfig, device=None, info: ProcessInfo | None = 
 RUN_FOLDER_ENTRIES = ('config.json', 'metrics.json', 'log.jsonl', 'checkpoints', 'figures', 'summary.md', 'dry_run.json',
                       'eval_test', 'eval_study', 'tensorboard', 'run.lock', 'launch.json')
 RESUME_MAY_DIFFER = ('epochs', 'progress', 'num_workers', 'log_every', 'ckpt_every_steps', 'resume', 'dry_run', 'out_dir',
-                     'init_from', 'device', 'tensorboard', 'nproc', 'dist_timeout_minutes')
+                     'init_from', 'device', 'tensorboard', 'nproc', 'dist_timeout_minutes', 'compile')
 
 def check_out_dir(out_dir) -> Path:
     """Helper: `out_dir` as a Path, after refusing an empty name and an existing folder that is not a run folder (it holds
@@ -374,6 +374,14 @@ def batches_per_epoch(cfg: TrainConfig, n_snippets: int, world_size: int = 1) ->
     snippets, capped by `steps_per_epoch` when that is set."""
     n = n_snippets // (cfg.batch_size * world_size)
     return min(n, cfg.steps_per_epoch) if cfg.steps_per_epoch and n else n
+
+# %% ../nbs/13_training.ipynb #3c827bb9
+def compile_networks(backend: str, *nets) -> tuple:
+    """Helper: compile each of `nets` in place with torch.compile's `backend` (`TrainConfig.compile`; 'off': leave them
+    eager). In place (`nn.Module.compile`): the same module objects, parameter names and state dicts. Returns `nets`."""
+    if backend != 'off':
+        for net in nets: net.compile(backend=backend)
+    return nets
 
 # %% ../nbs/13_training.ipynb #5f8ba62e
 def dry_run(cfg: TrainConfig, steps: int = 3) -> dict:
@@ -504,6 +512,7 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: Pro
     train_ds, tests = distributed.in_turn(lambda: prepare_data(cfg), info)
     depth_net, pose_net = build_models(cfg, device)
     if info.distributed and cfg.sync_bn: distributed.convert_batchnorm(depth_net); distributed.convert_batchnorm(pose_net)
+    compile_networks(cfg.compile, depth_net, pose_net)         # in place, before DDP wraps them
     lr0 = effective_lr(cfg, info.world_size)
     optimizers = dict(depth=torch.optim.Adam(depth_net.parameters(), lr0, betas=(0.9, 0.999)),
                       pose=torch.optim.Adam(pose_net.parameters(), lr0, betas=(0.9, 0.999)))
