@@ -1,6 +1,6 @@
 """Training in several processes (torchrun, DDP, gloo on CPU): 2 processes with batch B train as 1 process with batch 2B,
-for a joint and an alternating preset; killing one rank stops the run with a message; a 2-process checkpoint resumes
-in 1 process at the same global step."""
+for a joint and an alternating preset (this one also with compiled networks); killing one rank stops the run with a
+message; a 2-process checkpoint resumes in 1 process at the same global step."""
 import json, os, signal, subprocess, sys, time
 from pathlib import Path
 import pytest, torch
@@ -37,15 +37,19 @@ def test_two_processes_train_as_one_with_the_global_batch(data, tmp_path, ablati
     runs = dict(one=dict(batch_size=4), two=dict(batch_size=2, nproc=2),
                 floor=dict(batch_size=4, channels_last=False),          # the same run, another summation order
                 no_sync=dict(batch_size=2, nproc=2, sync_bn=False))      # per-process BatchNorm: another function
+    if ablation == 'full':                      # compiled networks under DDP (aot_eager: eager's kernels, seconds to trace)
+        runs['two_compiled'] = dict(batch_size=2, nproc=2, compile='aot_eager')
     for name, kw in runs.items():
         res = training.train(settings(data, tmp_path / name, ablation=ablation, **kw), max_steps=steps)
         assert res['stopped_at'] == steps
     last = lambda n: tmp_path / n / 'checkpoints' / 'last.pt'
     floor, two, no_sync = (mean_weight_difference(last('one'), last(n)) for n in ('floor', 'two', 'no_sync'))
+    compiled = mean_weight_difference(last('one'), last('two_compiled')) if 'two_compiled' in runs else two
     for net in floor:
         # Adam turns float rounding in near-zero gradients into full steps, so "equal to float tolerance" means: about as far
         # from the 1-process run as the same 1-process run computed in another memory layout (other summation orders) is
         assert 0 < two[net] <= 10 * floor[net], (net, two, floor)
+        assert 0 < compiled[net] <= 10 * floor[net], (net, compiled, floor)
     assert no_sync['depth_net'] > 10 * max(floor['depth_net'], two['depth_net']), (no_sync, two, floor)   # can fail
     rec = json.loads((tmp_path / 'two' / 'config.json').read_text())['processes']
     assert (rec['world_size'], rec['global_batch'], rec['backend']) == (2, 4, 'gloo'), rec
