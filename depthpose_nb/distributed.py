@@ -12,10 +12,10 @@ import torch.distributed as dist
 import torch.nn as nn
 
 # %% auto #0
-__all__ = ['ProcessInfo', 'process_info', 'init_distributed', 'process_device', 'barrier', 'shard_batches', 'sharded_step',
-           'is_sharded', 'global_count', 'all_reduce_sum', 'GlobalBatchNorm2d', 'convert_batchnorm', 'in_turn',
-           'torchrun_command', 'run_streaming', 'mean_over_processes', 'broadcast_object', 'to_cpu', 'FirstOutputs',
-           'ddp_wrap', 'unwrap']
+__all__ = ['ProcessInfo', 'process_info', 'init_distributed', 'process_device', 'in_process_group', 'barrier', 'shard_batches',
+           'sharded_step', 'is_sharded', 'global_count', 'all_reduce_sum', 'GlobalBatchNorm2d', 'convert_batchnorm',
+           'in_turn', 'torchrun_command', 'run_streaming', 'mean_over_processes', 'broadcast_object', 'to_cpu',
+           'FirstOutputs', 'ddp_wrap', 'unwrap']
 
 # %% ../nbs/26_distributed.ipynb #52f12ad1
 @dataclass(frozen=True)
@@ -73,9 +73,13 @@ def process_device(device: torch.device, info: ProcessInfo) -> torch.device:
                          "'auto' or 'cuda' (select GPUs with CUDA_VISIBLE_DEVICES)")
     return torch.device('cuda', info.local_rank)
 
+def in_process_group() -> bool:
+    "Helper: True when this process belongs to an initialised process group of several processes."
+    return dist.is_available() and dist.is_initialized() and dist.get_world_size() > 1
+
 def barrier():
     "Wait for every process (nothing with one process)."
-    if dist.is_available() and dist.is_initialized(): dist.barrier()
+    if in_process_group(): dist.barrier()
 
 # %% ../nbs/26_distributed.ipynb #94d3651c
 def shard_batches(order: list, batch_size: int, info: ProcessInfo, start: int = 0) -> list:
@@ -93,7 +97,7 @@ def sharded_step():
     """Within: this process holds one shard of a global batch that every process works on (the trainer's step), so
     `global_count` and `GlobalBatchNorm2d` reduce over all processes. With one process: no effect."""
     was = _SHARDED[0]
-    _SHARDED[0] = process_info().distributed and dist.is_initialized()
+    _SHARDED[0] = in_process_group()
     try: yield
     finally: _SHARDED[0] = was
 
@@ -196,7 +200,7 @@ def run_streaming(cmd: list, env: dict | None = None, tail: int = 40, echo=print
 # %% ../nbs/26_distributed.ipynb #ffc8597b
 def mean_over_processes(values: dict, device=None) -> dict:
     "The float entries of `values` averaged over every process (the others unchanged); with one process `values` itself."
-    if not (dist.is_available() and dist.is_initialized()) or dist.get_world_size() == 1: return values
+    if not in_process_group(): return values
     keys = sorted(k for k, v in values.items() if isinstance(v, float))
     t = torch.tensor([values[k] for k in keys], dtype=torch.float64, device=device)
     dist.all_reduce(t)
@@ -204,7 +208,7 @@ def mean_over_processes(values: dict, device=None) -> dict:
 
 def broadcast_object(obj, device=None):
     "Rank 0's `obj` (any picklable value; tensors travel on CPU) in every process; with one process `obj` itself."
-    if not (dist.is_available() and dist.is_initialized()) or dist.get_world_size() == 1: return obj
+    if not in_process_group(): return obj
     box = [to_cpu(obj) if dist.get_rank() == 0 else None]
     dist.broadcast_object_list(box, src=0, device=device)
     return box[0]
@@ -226,7 +230,7 @@ def ddp_wrap(net: nn.Module, device: torch.device, outputs: int | None = None) -
     """`net` in `DistributedDataParallel` (on GPU `device` or CPU); buffers are not broadcast before each forward (global
     BatchNorm keeps them equal; the trainer gives every process rank 0's state when it resumes); with `outputs` (a count):
     only the first `outputs` outputs returned, the other heads declared unused. One process: `net` itself."""
-    if not (dist.is_available() and dist.is_initialized()) or dist.get_world_size() == 1: return net
+    if not in_process_group(): return net
     from torch.nn.parallel import DistributedDataParallel as DDP
     mod = FirstOutputs(net, outputs) if outputs is not None else net
     buffers = (dict(forward_sync_buffers=False) if 'forward_sync_buffers' in inspect.signature(DDP).parameters
