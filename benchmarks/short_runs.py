@@ -64,11 +64,20 @@ def with_seed(spec: str, seed: int) -> str:
 
 
 def takeoff_table(rows, threshold):
-    "Per spec (seed removed): seeds run, and how many took off (AbsRel after < threshold * before) at each budget."
+    """Per spec (seed removed): seeds run, and how many took off (AbsRel after < threshold * before) at each budget.
+    Rows of one spec at different budgets (steps, and the step of the --also-at evaluation) are counted apart, under
+    'SPEC (N steps)' or 'SPEC (N steps, also at M)'."""
+    def spec_of(r):
+        name, over = parse_run(r['run']); over.pop('seed', None)
+        return name + (':' + ','.join(f'{k}={v}' for k, v in over.items()) if over else '')
+    budget = lambda r: (r.get('steps'), r.get('mid', {}).get('step'))
+    budgets = {}
+    for r in rows: budgets.setdefault(spec_of(r), set()).add(budget(r))
     out = {}
     for r in rows:
-        name, over = parse_run(r['run']); over.pop('seed', None)
-        key = name + (':' + ','.join(f'{k}={v}' for k, v in over.items()) if over else '')
+        key = spec_of(r)
+        if len(budgets[key]) > 1:
+            steps, mid = budget(r); key += f" ({steps} steps" + (f", also at {mid}" if mid else '') + ')'
         t = out.setdefault(key, dict(seeds=[], at=None, takeoff_at=0, takeoff_end=0, steps=r.get('steps')))
         t['seeds'].append(r['seed'])
         t['takeoff_end'] += r['after']['abs_rel'] < threshold * r['before']['abs_rel']

@@ -41,3 +41,15 @@ def test_previous_results(tmp_path):
     assert kept == [dict(run='baseline:seed=0', cmd=1), dict(run='full:seed=1', cmd=1)]
     out.write_text(json.dumps(dict(commands=['a', 'b'], runs=[dict(run='full:seed=1', cmd=2)])))
     assert short_runs.previous_results(out, []) == (['a', 'b'], [dict(run='full:seed=1', cmd=2)])
+
+def test_takeoff_table_keeps_budgets_apart():
+    "rows of one spec at different budgets (a --stop-at 200 file being re-run at 550 steps with --append) are not pooled"
+    row = lambda seed, steps, after, mid=None: dict(run=short_runs.with_seed('full', seed), seed=seed, steps=steps,
+        before=dict(abs_rel=0.58), after=dict(abs_rel=after), **({'mid': dict(step=200, abs_rel=mid)} if mid else {}))
+    rows = [row(0, 550, 0.30, 0.50), row(1, 200, 0.60), row(2, 200, 0.30), row(3, 550, 0.60, 0.30)]
+    t = short_runs.takeoff_table(rows, 0.75)
+    assert t == {'full (550 steps, also at 200)': dict(seeds=[0, 3], at=200, takeoff_at=1, takeoff_end=1, steps=550),
+                 'full (200 steps)': dict(seeds=[1, 2], at=None, takeoff_at=0, takeoff_end=1, steps=200)}
+    assert list(short_runs.takeoff_table([r for r in rows if r['steps'] == 550], 0.75)) == ['full']
+    rows[1] = dict(rows[1], steps=550)                        # one budget that differs only in the --also-at step
+    assert list(short_runs.takeoff_table(rows[:2], 0.75)) == ['full (550 steps, also at 200)', 'full (550 steps)']
