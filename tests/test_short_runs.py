@@ -1,5 +1,5 @@
 """benchmarks/short_runs.py: run specs parse into a preset and TrainConfig overrides; unknown presets fail listing valid ones."""
-import importlib.util, json, sys
+import importlib.util, json
 from pathlib import Path
 import pytest
 
