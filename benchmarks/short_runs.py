@@ -16,7 +16,8 @@ far more than they share.
 `--seeds K ...` runs every spec once per seed (`NAME:seed=K`). `--also-at N` also evaluates each run after its first N
 steps (it stops there, evaluates the checkpoint, and resumes: the same run, not a shorter schedule). A run *takes off*
 when its test AbsRel ends below `--takeoff` (default 0.75) times the untrained networks' AbsRel; the take-off table
-(`.md` and JSON, `takeoff` key) gives, per spec, how many of its seeds did, at N steps and at the end.
+(`.md` and JSON, `takeoff` key) gives, per spec, how many of its seeds did, at N steps and at the end; rows of one spec
+at different budgets are counted apart.
 
 `--stop-at N` stops each run after the first N steps of its --epochs x --steps schedule and evaluates that checkpoint
 (the learning-rate schedule and the epoch order are those of the full schedule).

@@ -43,7 +43,7 @@ def test_previous_results(tmp_path):
     assert short_runs.previous_results(out, []) == (['a', 'b'], [dict(run='full:seed=1', cmd=2)])
 
 def test_takeoff_table_keeps_budgets_apart():
-    "rows of one spec at different budgets (a --stop-at 200 file being re-run at 550 steps with --append) are not pooled"
+    "rows of one spec at different budgets (e.g. --append of one seed at 550 steps to a --stop-at 200 file) are not pooled"
     row = lambda seed, steps, after, mid=None: dict(run=short_runs.with_seed('full', seed), seed=seed, steps=steps,
         before=dict(abs_rel=0.58), after=dict(abs_rel=after), **({'mid': dict(step=200, abs_rel=mid)} if mid else {}))
     rows = [row(0, 550, 0.30, 0.50), row(1, 200, 0.60), row(2, 200, 0.30), row(3, 550, 0.60, 0.30)]
