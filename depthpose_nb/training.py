@@ -46,7 +46,7 @@ def step_plan(cfg: TrainConfig, step: int, epoch: int) -> dict:
     """Helper: what global `step` (0-based) of `epoch` optimises. `which`: the networks it updates (`networks_to_train`);
     `ablation`: 'baseline' during the first `cfg.warmup_steps` steps (the baseline objective, both networks), else None
     (the run's preset and policy); `automask`: Eq. (3) with its auto-mask, False during the first
-    `cfg.automask_warmup_steps` steps. Why the two warm-ups: "Which runs learn from random initialisation"."""
+    `cfg.automask_warmup_steps` steps. Why the warm-ups: "Which runs learn from random initialisation"."""
     warm = step < cfg.warmup_steps
     which = ('depth', 'pose') if warm else networks_to_train(step - cfg.warmup_steps, epoch, policy_of(cfg),
                                                              cfg.alternate_schedule, cfg.alternate_every)
