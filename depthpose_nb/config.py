@@ -101,7 +101,7 @@ class TrainConfig:
     alternate_every: int = 1             # k for 'k_steps'
     warmup_steps: int = 100              # first N steps: the baseline objective, both networks (0 = the paper: the preset from step 1)
     automask_warmup_steps: int = 100     # first N steps: Eq. (3) without the auto-mask (0 = the paper: auto-mask from the start)
-    lr_warmup_steps: int = 100          # lr rises linearly from lr/N to lr over the first N steps (0 = none, the paper)
+    lr_warmup_steps: int = 100           # lr rises linearly from lr/N to lr over the first N steps (0 = none, the paper)
     pose_init_gain: float = 1.0          # x the pose head's initial weights (0: the pose net starts at zero motion)
     disp_init_depth: float = 0.0         # > 0: disparity heads' bias set so the untrained net predicts about this depth (m)
     source_depth_grad: bool = True       # Eq. (6) also trains through the source depths (False: detached; biased, see below)
