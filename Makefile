@@ -2,7 +2,8 @@
 #   make train   - the main job (papermill nbs/train.ipynb) on the embedded synthetic benchmark; RUN=DIR, ABLATION=, ARGS=
 #   make report  - the seeded ablation study (papermill nbs/study.ipynb) and its HTML report; SMOKE=1, STUDY=DIR
 #   make docs    - execute every notebook and render an offline static site into _docs/ (local MathJax via npm)
-#   make test    - nbdev_test on every notebook (one pytest case each) + the pytest suite
+#   make test    - nbdev_test on every notebook (one pytest case each) + the pytest suite, one single-threaded pytest
+#                  worker per core (pytest-xdist; two 2-thread workers on 2 cores would contend for them)
 VENV ?= .venv
 ABLATION ?= full
 RUN ?= runs/default
@@ -33,6 +34,6 @@ docs: setup
 	@echo "site: _docs/index.html"
 
 test: setup
-	$(VENV)/bin/pytest tests -q -rA --durations=0
+	OMP_NUM_THREADS=1 $(VENV)/bin/pytest tests -q -rA --durations=0 -n auto --dist worksteal
 
 .PHONY: setup train report docs test
