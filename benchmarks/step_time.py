@@ -3,15 +3,20 @@
     .venv/bin/python benchmarks/step_time.py --height 192 --width 640 --batch-size 4 --steps 6 --out runs/bench/step_time.json
 
 A preset may carry TrainConfig overrides, as in benchmarks/short_runs.py: `--presets baseline full full:source_depth_grad=False`
-times what Eq. (6)'s gradient through the source depths costs. Each preset runs `training.train` (the run's own loop) from
-fresh networks on sequence 00 of the synthetic benchmark (--data-path), with its own objective from the first step (no
-warm-up), for --warmup + --steps steps; the median time of the last --steps `train_step` calls (logged per step,
-data loading excluded) is reported, in --out (JSON) and a Markdown table beside it (.md) that names the command and commit. The default benchmark is rendered if missing. Alternating
+times what Eq. (6)'s gradient through the source depths costs. Each preset is a run of `training.train` (the run's own
+loop) from fresh networks on sequence 00 of the synthetic benchmark (--data-path), with its own objective from the first
+step (no warm-up). The presets take turns: in each of ceil(--steps / --round-steps) rounds, every preset resumes its run
+for --warmup + --round-steps steps, in the order of the list in even rounds and reversed in odd ones (A B, B A, A B, ...),
+so that a change of the machine's speed during the benchmark (these are shared machines) weighs on every preset alike.
+A call builds its networks afresh, so its first --warmup steps are slower and are not counted; the median time of the
+counted `train_step` calls (logged per step, data loading excluded) is reported, in --out (JSON) and a Markdown table
+beside it (.md) that names the command and commit. The default benchmark is rendered if missing. Alternating
 presets alternate depth and pose steps, whose times differ by ~2x: the median of such a two-peaked sample is not a typical
-step, so their `median_s` is the mean of the median depth step and the median pose step (the kinds alternate 1:1; both
-medians are recorded too). Numbers depend on the machine: the JSON records it.
+step, so their `median_s` is the mean of the median depth step and the median pose step (with even --warmup and
+--round-steps each round counts one of each per pair; both medians are recorded too). Numbers depend on the machine: the
+JSON records it.
 """
-import argparse, json, os, platform, statistics, sys, tempfile, time
+import argparse, json, math, os, platform, statistics, sys, tempfile, time
 from pathlib import Path
 import torch
 
@@ -28,16 +33,62 @@ def timed(fn, n):
     return statistics.median(ts), ts
 
 
+def round_order(names: list, rounds: int) -> list:
+    "The presets' order in each round: as listed in even rounds, reversed in odd ones (A B, B A, A B, ...)."
+    return [list(names) if r % 2 == 0 else list(names)[::-1] for r in range(rounds)]
+
+
+def interleaved_logs(cfg0, specs: dict, rounds: int, per_call: int, train=training.train) -> tuple:
+    """Run every preset of `specs` ({name: (preset, TrainConfig overrides)}, from `parse_run`) as its own run of `train`,
+    in `rounds` rounds of one call each of `per_call` steps (`max_steps`), resuming the run, in `round_order`.
+    Returns ({name: the run's log.jsonl records, one per step}, {name: its TrainConfig}, [(round, name) of each call])."""
+    with tempfile.TemporaryDirectory(prefix='step_time_') as root:
+        cfgs = {name: training.validate({**training.asdict(cfg0), 'ablation': preset, 'out_dir': f'{root}/run{i}',
+                                         'resume': True, 'epochs': 2, 'steps_per_epoch': rounds * per_call, 'log_every': 1,
+                                         'eval_untrained': False, 'ckpt_every_steps': 0, 'warmup_steps': 0,
+                                         'automask_warmup_steps': 0, 'tensorboard': False, **over})
+                for i, (name, (preset, over)) in enumerate(specs.items())}
+        calls = []
+        for r, order in enumerate(round_order(list(specs), rounds)):
+            for name in order:
+                print(f"round {r + 1}/{rounds}: {name}", flush=True)
+                train(cfgs[name], max_steps=per_call); calls.append((r, name))
+        logs = {name: [json.loads(l) for l in (Path(c.out_dir) / 'log.jsonl').read_text().splitlines()]
+                for name, c in cfgs.items()}
+    return logs, cfgs, calls
+
+
+def measured(log: list, per_call: int, warmup: int) -> list:
+    "The records of `log` (one per step, in order, `per_call` steps per call) that count: each call's steps after its first `warmup`."
+    return [r for i, r in enumerate(log) if i % per_call >= warmup]
+
+
+def summarise(records: list, cfg) -> dict:
+    """`median_s` of the records' `seconds` and the times; an alternating preset (`cfg`'s policy): the median of its depth
+    steps and of its pose steps, and `median_s` their mean."""
+    ts, kinds = [r['seconds'] for r in records], [r['trained'] for r in records]
+    rec = dict(median_s=statistics.median(ts), times_s=ts)
+    if training.policy_of(cfg) == 'alternate':
+        by = {k: statistics.median([t for t, kk in zip(ts, kinds) if kk == k]) for k in ('depth', 'pose') if k in kinds}
+        rec.update({f'median_{k}_step_s': v for k, v in by.items()}, median_s=statistics.mean(by.values()))
+    return rec
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--height', type=int, default=192); p.add_argument('--width', type=int, default=640)
-    p.add_argument('--batch-size', type=int, default=4); p.add_argument('--steps', type=int, default=6)
-    p.add_argument('--warmup', type=int, default=2); p.add_argument('--device', default='auto')
+    p.add_argument('--batch-size', type=int, default=4)
+    p.add_argument('--steps', type=int, default=6, help='counted steps per preset')
+    p.add_argument('--round-steps', type=int, default=2, help='counted steps per preset and round')
+    p.add_argument('--warmup', type=int, default=2, help='steps per call that are not counted')
+    p.add_argument('--device', default='auto')
     p.add_argument('--precision', default='fp32', choices=training.PRECISIONS, help='TrainConfig.precision of every preset')
     p.add_argument('--presets', nargs='*', default=list(training.ABLATIONS))
     p.add_argument('--data-path', default='data/synthetic'); p.add_argument('--out', default='runs/bench/step_time.json')
     a = p.parse_args(argv)
     specs = {name: parse_run(name) for name in a.presets}       # a bad preset fails now, before any work
+    if a.steps < 1 or a.round_steps < 1 or a.warmup < 0:
+        p.error(f'--steps and --round-steps must be >= 1 and --warmup >= 0; got {a.steps}, {a.round_steps}, {a.warmup}')
     dev = training.resolve_device(a.device)
     cfg0 = training.validate(dict(ablation='baseline', height=a.height, width=a.width, batch_size=a.batch_size,
                                   data_path=a.data_path, train_sequences=('00',), progress=False, precision=a.precision,
@@ -49,23 +100,12 @@ def main(argv=None):
     res = dict(machine=dict(platform=platform.platform(), processor=platform.processor(), torch=torch.__version__,
                             threads=torch.get_num_threads(), device=str(dev)),
                settings=vars(a), presets={})
-    n = a.warmup + a.steps
+    # the run's own loop (training.train), each preset's objective from the first step; each step's train_step time is
+    # in log.jsonl (`seconds`), data loading excluded
+    rounds, per_call = math.ceil(a.steps / a.round_steps), a.warmup + a.round_steps
+    logs, cfgs, _ = interleaved_logs(cfg0, specs, rounds, per_call)
     for name in a.presets:
-        preset, over = specs[name]
-        # the run's own loop (training.train), one epoch of n steps from fresh networks, the preset's objective from the
-        # first step; each step's train_step time is in log.jsonl (`seconds`), data loading excluded
-        with tempfile.TemporaryDirectory(prefix='step_time_') as d:
-            cfg = training.validate({**training.asdict(cfg0), 'ablation': preset, 'out_dir': d, 'resume': False,
-                                     'epochs': 2, 'steps_per_epoch': n, 'log_every': 1, 'eval_untrained': False,
-                                     'ckpt_every_steps': 0, 'warmup_steps': 0, 'automask_warmup_steps': 0, **over})
-            training.train(cfg, max_steps=n)
-            log = [json.loads(l) for l in (Path(d) / 'log.jsonl').read_text().splitlines()][a.warmup:]
-        ts, kinds = [r['seconds'] for r in log], [r['trained'] for r in log]
-        rec = dict(median_s=statistics.median(ts), times_s=ts)
-        if training.policy_of(cfg) == 'alternate':
-            by = {k: statistics.median([t for t, kk in zip(ts, kinds) if kk == k]) for k in ('depth', 'pose') if k in kinds}
-            rec.update({f'median_{k}_step_s': v for k, v in by.items()}, median_s=statistics.mean(by.values()))
-        res['presets'][name] = rec
+        rec = res['presets'][name] = summarise(measured(logs[name], per_call, a.warmup), cfgs[name])
         print(f"{name:20s} {rec['median_s']:7.3f} s/step", flush=True)
     base = res['presets'].get('baseline', {}).get('median_s')
     if base:
@@ -104,7 +144,8 @@ def markdown(res: dict, command: str) -> str:
     "The table of a result: each preset's median step time (s) and its ratio to baseline, with the machine and the command."
     m = res['machine']
     lines = [f"Written by {command} ({m['device']}, torch {m['torch']}, {m['threads']} threads, {m['processor'] or m['platform']}). "
-             "Median seconds per train_step; an alternating preset: the mean of its median depth and pose step.", '',
+             "Median seconds per train_step, the presets taking turns in rounds (A B, B A, ...); an alternating preset: the "
+             "mean of its median depth and pose step.", '',
              '| preset | s/step | depth step | pose step | x baseline |', '|---|---|---|---|---|']
     f = lambda v: f'{v:.3f}' if isinstance(v, (int, float)) else '-'
     for name, r in res['presets'].items():

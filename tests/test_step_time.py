@@ -24,3 +24,44 @@ def test_markdown_table():
     md = step_time.markdown(res, '`cmd`')
     assert md.startswith('Written by `cmd` (cpu, torch 2, 2 threads, x)')
     assert '| `full` | 3.000 | 4.000 | 2.000 | 1.500 |' in md and '| `baseline` | 2.000 | - | - | 1.000 |' in md
+
+
+def fake_train(calls, seconds):
+    """A stand-in for `training.train(cfg, max_steps)`: appends `max_steps` steps to the run's log.jsonl, resuming it,
+    as the trainer does (one record per step, `seconds` of its train_step; an alternating preset trains depth, pose, ...).
+    `seconds(name, k)` is the time of the run's k-th step (0-based); `calls` collects (preset, first step, max_steps)."""
+    import json
+    def train(cfg, max_steps=None):
+        log = Path(cfg.out_dir) / 'log.jsonl'
+        log.parent.mkdir(parents=True, exist_ok=True)
+        done = len(log.read_text().splitlines()) if log.exists() else 0
+        name = cfg.ablation
+        calls.append((name, done, max_steps))
+        alternate = step_time.training.policy_of(cfg) == 'alternate'
+        with open(log, 'a') as f:
+            for k in range(done, done + max_steps):
+                trained = ('depth' if k % 2 == 0 else 'pose') if alternate else 'depth+pose'
+                f.write(json.dumps(dict(step=k + 1, seconds=seconds(name, k), trained=trained)) + '\n')
+    return train
+
+
+def test_presets_take_turns_and_each_call_drops_its_warmup():
+    "Rounds ABBA..., each call resumes its preset's run for warmup + round_steps steps; the warm-up steps never count."
+    cfg0 = step_time.training.validate(dict(ablation='baseline', progress=False))
+    specs = {'baseline': step_time.parse_run('baseline'), 'full': step_time.parse_run('full')}
+    # a call's first 2 steps take 100 s (cold); then baseline 2 s, full 3 s (depth) / 1 s (pose); the machine slows
+    # down by 0.1 s per round: interleaved, both presets see the same slowdown
+    def seconds(name, k):
+        if k % 4 < 2: return 100.
+        r = k // 4
+        return (2. if name == 'baseline' else 3. if k % 2 == 0 else 1.) + 0.1 * r
+    calls = []
+    logs, cfgs, order = step_time.interleaved_logs(cfg0, specs, rounds=3, per_call=4, train=fake_train(calls, seconds))
+    assert order == [(0, 'baseline'), (0, 'full'), (1, 'full'), (1, 'baseline'), (2, 'baseline'), (2, 'full')]
+    assert [c[1:] for c in calls] == [(0, 4), (0, 4), (4, 4), (4, 4), (8, 4), (8, 4)]      # each resumes its own run
+    assert [len(l) for l in logs.values()] == [12, 12]
+    res = {n: step_time.summarise(step_time.measured(logs[n], per_call=4, warmup=2), cfgs[n]) for n in logs}
+    assert res['baseline']['times_s'] == [2.0, 2.0, 2.1, 2.1, 2.2, 2.2]          # no 100 s warm-up step counted
+    assert res['baseline']['median_s'] == pytest.approx(2.1)
+    assert res['full']['median_depth_step_s'] == pytest.approx(3.1) and res['full']['median_pose_step_s'] == pytest.approx(1.1)
+    assert res['full']['median_s'] == pytest.approx(2.1)                          # the mean of the two kinds' medians
