@@ -7,7 +7,8 @@ times what Eq. (6)'s gradient through the source depths costs. Each preset is a 
 loop) from fresh networks on sequence 00 of the synthetic benchmark (--data-path), with its own objective from the first
 step (no warm-up). The presets take turns: in each of ceil(--steps / --round-steps) rounds, every preset resumes its run
 for --warmup + --round-steps steps, in the order of the list in even rounds and reversed in odd ones (A B, B A, A B, ...),
-so that a change of the machine's speed during the benchmark (these are shared machines) weighs on every preset alike.
+so that a change of the machine's speed during the benchmark (these are shared machines) weighs on every preset alike
+(--sequential: one round, each preset's steps in one call, one preset after the other).
 A call builds its networks afresh, so its first --warmup steps are slower and are not counted; the median time of the
 counted `train_step` calls (logged per step, data loading excluded) is reported, in --out (JSON) and a Markdown table
 beside it (.md) that names the command and commit. The default benchmark is rendered if missing. Alternating
@@ -31,6 +32,11 @@ def timed(fn, n):
     for _ in range(n):
         t = time.perf_counter(); fn(); ts.append(time.perf_counter() - t)
     return statistics.median(ts), ts
+
+
+def rounds_and_call_steps(steps: int, round_steps: int, warmup: int, sequential: bool = False) -> tuple:
+    "(rounds, steps per call) for `steps` counted steps per preset, `round_steps` of them per round, `warmup` more per call."
+    return (1, warmup + steps) if sequential else (math.ceil(steps / round_steps), warmup + round_steps)
 
 
 def round_order(names: list, rounds: int) -> list:
@@ -81,6 +87,8 @@ def main(argv=None):
     p.add_argument('--steps', type=int, default=6, help='counted steps per preset')
     p.add_argument('--round-steps', type=int, default=2, help='counted steps per preset and round')
     p.add_argument('--warmup', type=int, default=2, help='steps per call that are not counted')
+    p.add_argument('--sequential', action='store_true', help='one round: each preset runs all its steps, one preset after '
+                   'the other (for compiled presets listed after the eager ones: no eager step after compiled code)')
     p.add_argument('--device', default='auto')
     p.add_argument('--precision', default='fp32', choices=training.PRECISIONS, help='TrainConfig.precision of every preset')
     p.add_argument('--presets', nargs='*', default=list(training.ABLATIONS))
@@ -102,7 +110,7 @@ def main(argv=None):
                settings=vars(a), presets={})
     # the run's own loop (training.train), each preset's objective from the first step; each step's train_step time is
     # in log.jsonl (`seconds`), data loading excluded
-    rounds, per_call = math.ceil(a.steps / a.round_steps), a.warmup + a.round_steps
+    rounds, per_call = rounds_and_call_steps(a.steps, a.round_steps, a.warmup, a.sequential)
     logs, cfgs, _ = interleaved_logs(cfg0, specs, rounds, per_call)
     for name in a.presets:
         rec = res['presets'][name] = summarise(measured(logs[name], per_call, a.warmup), cfgs[name])
