@@ -152,8 +152,9 @@ def markdown(res: dict, command: str) -> str:
     "The table of a result: each preset's median step time (s) and its ratio to baseline, with the machine and the command."
     m = res['machine']
     lines = [f"Written by {command} ({m['device']}, torch {m['torch']}, {m['threads']} threads, {m['processor'] or m['platform']}). "
-             "Median seconds per train_step, the presets taking turns in rounds (A B, B A, ...); an alternating preset: the "
-             "mean of its median depth and pose step.", '',
+             "Median seconds per train_step, " + ("one preset after the other" if res.get('settings', {}).get('sequential')
+                                                  else "the presets taking turns in rounds (A B, B A, ...)") +
+             "; an alternating preset: the mean of its median depth and pose step.", '',
              '| preset | s/step | depth step | pose step | x baseline |', '|---|---|---|---|---|']
     f = lambda v: f'{v:.3f}' if isinstance(v, (int, float)) else '-'
     for name, r in res['presets'].items():

@@ -12,9 +12,9 @@ import torch
 from . import networks
 
 # %% auto #0
-__all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'PRECISIONS', 'LR_SCALINGS', 'COMPILE_BACKENDS', 'CPU_MEMORY',
-           'SMOKE', 'OPTIONAL_FIELDS', 'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate',
-           'smoke_config', 'data_root', 'policy_of', 'resolve_device', 'config_from_params']
+__all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'PRECISIONS', 'LR_SCALINGS', 'COMPILE_BACKENDS', 'SMOKE',
+           'OPTIONAL_FIELDS', 'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate', 'smoke_config',
+           'data_root', 'policy_of', 'resolve_device', 'config_from_params']
 
 # %% ../nbs/10_config.ipynb #5308158f
 @dataclass(frozen=True)
@@ -130,7 +130,6 @@ class TrainConfig:
     tensorboard: bool = True             # TensorBoard event files in out_dir/tensorboard (losses, lr, step time, test metrics, depth maps)
     log_every: int = 10                  # log.jsonl: one line (every term, motion_depth_stats) every N steps
     channels_last: bool = True           # networks in channels-last memory layout (the same function; faster convolutions on CPU)
-    cpu_memory: str = 'reuse'            # CPU: 'reuse' = freed tensor memory stays in the process for the next step (glibc malloc; the process keeps its peak memory) | 'system': the C library's defaults
     compile: str = 'off'                 # 'off' | 'inductor': torch.compile the networks in place (generated kernels) | 'aot_eager': traced, no code generation
     precision: str = 'fp32'              # 'fp32' | 'bf16' | 'fp16': the networks under autocast in that dtype; losses and geometry stay float32 (fp16: with a gradient scaler)
     nproc: int = 1                       # processes on this node; > 1: the notebook and depthpose-train start them with torchrun (26_distributed)
@@ -142,11 +141,10 @@ class TrainConfig:
 PRECISIONS = ('fp32', 'bf16', 'fp16')
 LR_SCALINGS = ('none', 'linear')
 COMPILE_BACKENDS = ('off', 'inductor', 'aot_eager')
-CPU_MEMORY = ('reuse', 'system')
 _CHOICES = dict(dataset=DATASETS, pose_net=networks.POSE_KINDS, alternate_schedule=SCHEDULES,
                 l3d_norm=('l1', 'l2'), ep_kind=('point_line', 'symmetric', 'sampson', 'algebraic'), precision=PRECISIONS,
                 epipolar_pairs=('reprojection', 'icp'), lr_scaling=LR_SCALINGS,
-                compile=COMPILE_BACKENDS, cpu_memory=CPU_MEMORY)
+                compile=COMPILE_BACKENDS)
 
 def _check_type(name, value, typ):
     if typ is float and isinstance(value, int) and not isinstance(value, bool): return float(value)

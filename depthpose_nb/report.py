@@ -73,8 +73,8 @@ def load_run(folder) -> dict:
 
 # %% ../nbs/20_report.ipynb #7d40208a
 NOT_SETTINGS = ('ablation', 'out_dir', 'device', 'num_workers', 'progress', 'resume', 'ckpt_every_steps', 'dry_run',
-                'eval_every', 'eval_untrained', 'channels_last', 'compile', 'cpu_memory')   # every other field changes what a run measures
-# (channels_last, a memory layout, compile and cpu_memory: the same function, float rounding apart, tested in 13_training)
+                'eval_every', 'eval_untrained', 'channels_last', 'compile')   # every other TrainConfig field changes what a run measures
+# (channels_last, a memory layout, and compile: the same function, float rounding apart, tested in 13_training)
 SETTING_KEYS = tuple(f.name for f in dataclasses.fields(TrainConfig) if f.name not in NOT_SETTINGS)
 
 def setting_of(run: dict) -> tuple:

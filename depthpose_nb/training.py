@@ -4,7 +4,7 @@
 
 # %% ../nbs/13_training.ipynb #e9544552
 from __future__ import annotations
-import argparse, contextlib, ctypes, json, math, os, platform, random, shlex, sys, tempfile, time, warnings
+import argparse, contextlib, json, math, os, platform, random, shlex, sys, tempfile, time, warnings
 from dataclasses import asdict, replace
 from pathlib import Path
 import numpy as np
@@ -17,7 +17,7 @@ from .data import OdometrySnippets, atomic_write
 from .evaluate import evaluate_sequences
 from .losses import loss_spec, compute_terms, combine, objective_names, check_finite, DivergenceError
 from .config import (ABLATIONS, get_ablation, SCHEDULES, PRECISIONS, TrainConfig, validate, SMOKE, smoke_config,
-                                 policy_of, resolve_device, data_root, config_from_params, CPU_MEMORY)   # ABLATIONS, PRECISIONS, SMOKE, smoke_config, CKPT_FORMAT: used as training.*
+                                 policy_of, resolve_device, data_root, config_from_params)   # ABLATIONS, PRECISIONS, SMOKE, smoke_config, CKPT_FORMAT: used as training.*
 from .checkpoint import (CKPT_FORMAT, architecture, build_networks, set_rng_state, save_checkpoint,
                                      load_checkpoint, read_checkpoint, check_checkpoint_space)
 
@@ -26,9 +26,9 @@ __all__ = ['ODOM_TRAIN', 'RANK_SEED_STRIDE', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_D
            'TRAIN_ENTRY', 'networks_to_train', 'step_plan', 'non_finite_gradients', 'train_step', 'benchmark_settings',
            'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models',
            'effective_lr', 'resolve_precision', 'run_config_record', 'check_out_dir', 'resume_differences',
-           'check_resume', 'trim_log', 'run_lock', 'divergence_message', 'batches_per_epoch', 'set_cpu_memory',
-           'compile_networks', 'dry_run', 'progress_interval', 'RunMonitor', 'epoch_line', 'resume_position', 'train',
-           'launch', 'parse_param', 'read_params_file', 'main']
+           'check_resume', 'trim_log', 'run_lock', 'divergence_message', 'batches_per_epoch', 'compile_networks',
+           'dry_run', 'progress_interval', 'RunMonitor', 'epoch_line', 'resume_position', 'train', 'launch',
+           'parse_param', 'read_params_file', 'main']
 
 # %% ../nbs/13_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -275,7 +275,7 @@ def run_config_record(cfg: TrainConfig, device=None, info: ProcessInfo | None = 
 RUN_FOLDER_ENTRIES = ('config.json', 'metrics.json', 'log.jsonl', 'checkpoints', 'figures', 'summary.md', 'dry_run.json',
                       'eval_test', 'eval_study', 'tensorboard', 'run.lock', 'launch.json')
 RESUME_MAY_DIFFER = ('epochs', 'progress', 'num_workers', 'log_every', 'ckpt_every_steps', 'resume', 'dry_run', 'out_dir',
-                     'init_from', 'device', 'tensorboard', 'nproc', 'dist_timeout_minutes', 'compile', 'cpu_memory')
+                     'init_from', 'device', 'tensorboard', 'nproc', 'dist_timeout_minutes', 'compile')
 
 def check_out_dir(out_dir) -> Path:
     """Helper: `out_dir` as a Path, after refusing an empty name and an existing folder that is not a run folder (it holds
@@ -374,26 +374,6 @@ def batches_per_epoch(cfg: TrainConfig, n_snippets: int, world_size: int = 1) ->
     snippets, capped by `steps_per_epoch` when that is set."""
     n = n_snippets // (cfg.batch_size * world_size)
     return min(n, cfg.steps_per_epoch) if cfg.steps_per_epoch and n else n
-
-# %% ../nbs/13_training.ipynb #898d7397
-_M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4          # glibc's mallopt parameters (malloc.h)
-_GLIBC_DEFAULTS = {_M_TRIM_THRESHOLD: 128 * 1024, _M_MMAP_MAX: 65536}
-_cpu_memory_set = False
-
-def set_cpu_memory(mode: str) -> bool:
-    """Helper (`TrainConfig.cpu_memory`): 'reuse': glibc's malloc serves every block from its heap (no mmap) and never
-    trims it, so a freed tensor's pages serve the next allocation without page faults; 'system': the C library's values
-    (nothing to do unless 'reuse' was set in this process). Process-wide. Returns whether glibc took the values (False
-    without glibc: a no-op)."""
-    global _cpu_memory_set
-    if mode not in CPU_MEMORY: raise ValueError(f"cpu_memory must be one of {CPU_MEMORY}, got {mode!r}")
-    if mode == 'system' and not _cpu_memory_set: return True
-    try: mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError): return False
-    values = {_M_TRIM_THRESHOLD: 2 ** 31 - 1, _M_MMAP_MAX: 0} if mode == 'reuse' else _GLIBC_DEFAULTS
-    ok = all(mallopt(ctypes.c_int(k), ctypes.c_int(v)) == 1 for k, v in values.items())
-    _cpu_memory_set = mode == 'reuse'
-    return ok
 
 # %% ../nbs/13_training.ipynb #3c827bb9
 def compile_networks(backend: str, *nets) -> tuple:
@@ -511,7 +491,6 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
     device = resolve_device(cfg.device)
     info = distributed.init_distributed(device.type, cfg.dist_timeout_minutes)
     device = distributed.process_device(device, info)
-    if device.type == 'cpu': set_cpu_memory(cfg.cpu_memory)
     cfg = resolve_precision(cfg, device)
     out = check_out_dir(cfg.out_dir)                           # before any work: a foreign folder, a run with other settings
     last = out / 'checkpoints' / 'last.pt'

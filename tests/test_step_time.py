@@ -24,6 +24,7 @@ def test_markdown_table():
     md = step_time.markdown(res, '`cmd`')
     assert md.startswith('Written by `cmd` (cpu, torch 2, 2 threads, x)')
     assert '| `full` | 3.000 | 4.000 | 2.000 | 1.500 |' in md and '| `baseline` | 2.000 | - | - | 1.000 |' in md
+    assert 'taking turns' in md and 'one preset after the other' in step_time.markdown({**res, 'settings': {'sequential': True}}, '`cmd`')
 
 
 def fake_train(calls, seconds):
