@@ -1,4 +1,5 @@
-"""benchmarks/step_time.py: presets may carry TrainConfig overrides; a bad preset or override fails before any work."""
+"""benchmarks/step_time.py: presets may carry TrainConfig overrides; a bad preset or override fails before any work; the
+presets take turns in rounds (or run one after the other with --sequential), each call's warm-up steps not counted."""
 import importlib.util
 from pathlib import Path
 import pytest
