@@ -17,11 +17,11 @@ step, so their `median_s` is the mean of the median depth step and the median po
 --round-steps each round counts one of each per pair; both medians are recorded too). Numbers depend on the machine: the
 JSON records it.
 """
-import argparse, json, math, os, platform, statistics, sys, tempfile, time
+import argparse, json, math, platform, statistics, sys, tempfile, time
 from pathlib import Path
 import torch
 
-from depthpose_nb import training, networks, icp, epipolar, geometry, photometric
+from depthpose_nb import training, icp, epipolar, geometry
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from short_runs import parse_run, command_and_commit     # 'NAME' or 'NAME:field=value,...'; the command line

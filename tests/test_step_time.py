@@ -1,6 +1,6 @@
 """benchmarks/step_time.py: presets may carry TrainConfig overrides; a bad preset or override fails before any work; the
 presets take turns in rounds (or run one after the other with --sequential), each call's warm-up steps not counted."""
-import importlib.util
+import importlib.util, json
 from pathlib import Path
 import pytest
 
@@ -32,7 +32,6 @@ def fake_train(calls, seconds):
     """A stand-in for `training.train(cfg, max_steps)`: appends `max_steps` steps to the run's log.jsonl, resuming it,
     as the trainer does (one record per step, `seconds` of its train_step; an alternating preset trains depth, pose, ...).
     `seconds(name, k)` is the time of the run's k-th step (0-based); `calls` collects (preset, first step, max_steps)."""
-    import json
     def train(cfg, max_steps=None):
         log = Path(cfg.out_dir) / 'log.jsonl'
         log.parent.mkdir(parents=True, exist_ok=True)
