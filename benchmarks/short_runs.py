@@ -23,7 +23,8 @@ at different budgets are counted apart.
 (the learning-rate schedule and the epoch order are those of the full schedule).
 
 `--append` keeps the rows of an existing --out file that this call does not re-run (same `run` spec) and adds its own; the
-file lists every command that wrote it, and each row names its command (`cmd`, 1-based).
+file lists every command that wrote it (JSON `commands`: records of `command` and `commit`), and each row names its
+command (`cmd`, 1-based).
 """
 import argparse, ast, json, shlex, statistics, sys, time
 from pathlib import Path
@@ -107,10 +108,22 @@ def command_and_commit(script: str) -> tuple:
     return ' '.join(shlex.quote(x) for x in ['.venv/bin/python', script, *sys.argv[1:]]), rev
 
 
-def this_command() -> str:
-    "The command line, and the commit of the code it ran (a file may gather runs of several commands)."
+def this_command() -> dict:
+    "This call's record: `command` (the command line) and `commit` (of the code it ran; '' outside a git checkout)."
     cmd, rev = command_and_commit('benchmarks/short_runs.py')
-    return f"{cmd}` at commit `{rev}" if rev else cmd
+    return dict(command=cmd, commit=rev)
+
+
+def command_record(c) -> dict:
+    "A command record from a results file: a record, or an older file's Markdown string 'CMD` at commit `REV' (or 'CMD')."
+    if isinstance(c, dict): return c
+    cmd, _, rev = c.partition('` at commit `')
+    return dict(command=cmd, commit=rev)
+
+
+def command_markdown(c: dict) -> str:
+    "The Markdown of a command record: `CMD` at commit `REV`."
+    return f"`{c['command']}`" + (f" at commit `{c['commit']}`" if c['commit'] else '')
 
 
 def previous_results(out: Path, specs) -> tuple:
@@ -121,6 +134,7 @@ def previous_results(out: Path, specs) -> tuple:
     if commands is None:                                   # a file written before --append: its command heads the .md
         first = out.with_suffix('.md').read_text().split('`')[1] if out.with_suffix('.md').exists() else 'unknown'
         commands = [first]
+    commands = [command_record(c) for c in commands]
     rows = [dict(r, cmd=r.get('cmd', 1)) for r in old['runs'] if r['run'] not in set(specs)]
     return commands, rows
 
@@ -132,8 +146,8 @@ def write_results(a, rows, keys, commands=None):
     tk = takeoff_table(rows, a.takeoff)
     out.write_text(json.dumps(dict(settings=vars(a), commands=commands, torch=torch.__version__,
                                    threads=torch.get_num_threads(), runs=rows, takeoff=tk), indent=1))
-    head = (f"Written by `{commands[0]}`" if len(commands) == 1 else
-            'Written by these commands (column `cmd`):\n\n' + '\n'.join(f'{i}. `{c}`' for i, c in enumerate(commands, 1)) + '\n\nAll')
+    head = (f"Written by {command_markdown(commands[0])}" if len(commands) == 1 else 'Written by these commands (column `cmd`):'
+            '\n\n' + '\n'.join(f'{i}. {command_markdown(c)}' for i, c in enumerate(commands, 1)) + '\n\nAll')
     md = [f"{head} (torch {torch.__version__}; CPU threads: torch's default, the machine's cores, unless the command passes "
           f"--threads). Test sequences 09 and 10, {a.eval_frames} frames each (mean); AbsRel after N steps: the same run "
           "evaluated after its first N steps. `wall`: each run's own time, beside whatever else ran on the machine: not a "

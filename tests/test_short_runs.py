@@ -37,10 +37,31 @@ def test_previous_results(tmp_path):
     out.write_text(json.dumps(dict(runs=rows)))
     out.with_suffix('.md').write_text('Written by `python benchmarks/short_runs.py --runs baseline full` (torch 2)\n')
     commands, kept = short_runs.previous_results(out, ['full:seed=0', 'full:seed=4'])
-    assert commands == ['python benchmarks/short_runs.py --runs baseline full']
+    assert commands == [dict(command='python benchmarks/short_runs.py --runs baseline full', commit='')]
     assert kept == [dict(run='baseline:seed=0', cmd=1), dict(run='full:seed=1', cmd=1)]
-    out.write_text(json.dumps(dict(commands=['a', 'b'], runs=[dict(run='full:seed=1', cmd=2)])))
-    assert short_runs.previous_results(out, []) == (['a', 'b'], [dict(run='full:seed=1', cmd=2)])
+    cmds = [dict(command='a', commit='138332f'), dict(command='b --append', commit='')]
+    out.write_text(json.dumps(dict(commands=cmds, runs=[dict(run='full:seed=1', cmd=2)])))
+    assert short_runs.previous_results(out, []) == (cmds, [dict(run='full:seed=1', cmd=2)])
+
+def test_commands_of_older_files(tmp_path):
+    "a file whose commands were Markdown strings ('CMD` at commit `REV') reads as plain records, the Markdown unchanged"
+    out = tmp_path / 'takeoff.json'
+    out.write_text(json.dumps(dict(commands=['python s.py --runs full` at commit `980d9d3', 'python s.py --append'], runs=[])))
+    commands, _ = short_runs.previous_results(out, [])
+    assert commands == [dict(command='python s.py --runs full', commit='980d9d3'), dict(command='python s.py --append', commit='')]
+    assert [short_runs.command_markdown(c) for c in commands] == ['`python s.py --runs full` at commit `980d9d3`',
+                                                                  '`python s.py --append`']
+
+def test_write_results_keeps_commands_plain(tmp_path):
+    "the JSON holds each command and its commit as data (no Markdown in them); the .md names both"
+    import argparse
+    a = argparse.Namespace(out=str(tmp_path / 'r.json'), takeoff=0.75, eval_frames=6)
+    cmds = [dict(command='python s.py --runs full', commit='980d9d3'), dict(command='python s.py --append', commit='')]
+    out = short_runs.write_results(a, [], ('abs_rel',), cmds)
+    assert json.loads(out.read_text())['commands'] == cmds
+    md = out.with_suffix('.md').read_text()
+    assert '1. `python s.py --runs full` at commit `980d9d3`\n2. `python s.py --append`\n' in md
+    assert short_runs.this_command()['command'].startswith('.venv/bin/python benchmarks/short_runs.py')
 
 def test_takeoff_table_keeps_budgets_apart():
     "rows of one spec at different budgets (e.g. --append of one seed at 550 steps to a --stop-at 200 file) are not pooled"
