@@ -1,5 +1,6 @@
-"""benchmarks/short_runs.py: run specs parse into a preset and TrainConfig overrides; unknown presets fail listing valid ones."""
-import importlib.util, json
+"""benchmarks/short_runs.py: run specs parse into a preset and TrainConfig overrides; unknown presets fail listing valid ones;
+the take-off table; --append keeps what it does not re-run; the results name their commands as data, older files too."""
+import argparse, importlib.util, json
 from pathlib import Path
 import pytest
 
@@ -54,7 +55,6 @@ def test_commands_of_older_files(tmp_path):
 
 def test_write_results_keeps_commands_plain(tmp_path):
     "the JSON holds each command and its commit as data (no Markdown in them); the .md names both"
-    import argparse
     a = argparse.Namespace(out=str(tmp_path / 'r.json'), takeoff=0.75, eval_frames=6)
     cmds = [dict(command='python s.py --runs full', commit='980d9d3'), dict(command='python s.py --append', commit='')]
     out = short_runs.write_results(a, [], ('abs_rel',), cmds)
