@@ -17,7 +17,7 @@ import torch
 from depthpose_nb import training
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from short_runs import command_and_commit
+from short_runs import this_command, command_markdown
 
 
 def run(preset: str, nproc: int, global_batch: int, steps: int, warmup: int, data_path: str, height: int, width: int) -> dict:
@@ -52,9 +52,8 @@ def main(argv=None):
         print(f"{name:12s} 1 process {one['seconds']:.1f} s, {a.nproc} processes {many['seconds']:.1f} s, "
               f"ratio {res['presets'][name]['ratio']:.2f}", flush=True)
     out = Path(a.out); out.parent.mkdir(parents=True, exist_ok=True); out.write_text(json.dumps(res, indent=1))
-    cmd, rev = command_and_commit('benchmarks/ddp_speed.py')
     m = res['machine']
-    lines = [f"Written by `{cmd}`" + (f" at commit `{rev}`" if rev else '') + f" (CPU, torch {m['torch']}, {m['threads']} threads, "
+    lines = [f"Written by {command_markdown(this_command('benchmarks/ddp_speed.py'))} (CPU, torch {m['torch']}, {m['threads']} threads, "
              f"{m['processor'] or m['platform']}). Seconds of {a.steps} training steps with a global batch of {a.global_batch} "
              f"at {a.width}x{a.height}: one process against {a.nproc} processes (torchrun, gloo), run one after the other.", '',
              f'| preset | 1 process (s) | {a.nproc} processes (s) | ratio |', '|---|---|---|---|']

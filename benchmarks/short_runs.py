@@ -108,9 +108,9 @@ def command_and_commit(script: str) -> tuple:
     return ' '.join(shlex.quote(x) for x in ['.venv/bin/python', script, *sys.argv[1:]]), rev
 
 
-def this_command() -> dict:
-    "This call's record: `command` (the command line) and `commit` (of the code it ran; '' outside a git checkout)."
-    cmd, rev = command_and_commit('benchmarks/short_runs.py')
+def this_command(script: str = 'benchmarks/short_runs.py') -> dict:
+    "This call of `script`: `command` (the command line) and `commit` (of the code it ran; '' outside a git checkout)."
+    cmd, rev = command_and_commit(script)
     return dict(command=cmd, commit=rev)
 
 

@@ -24,7 +24,7 @@ import torch
 from depthpose_nb import training, icp, epipolar, geometry
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from short_runs import parse_run, command_and_commit     # 'NAME' or 'NAME:field=value,...'; the command line
+from short_runs import parse_run, this_command, command_markdown     # 'NAME' or 'NAME:field=value,...'; the command line
 
 
 def timed(fn, n):
@@ -138,14 +138,8 @@ def main(argv=None):
         res['eq13_9x9_one_pair_s'], _ = timed(lambda: epipolar.subspace_loss(E1, lam=c.sub_lambda), 20)
     print(json.dumps({k: v for k, v in res.items() if k != 'presets'}, indent=1, default=str))
     out = Path(a.out); out.parent.mkdir(parents=True, exist_ok=True); out.write_text(json.dumps(res, indent=1, default=str))
-    out.with_suffix('.md').write_text(markdown(res, this_command()))
+    out.with_suffix('.md').write_text(markdown(res, command_markdown(this_command('benchmarks/step_time.py'))))
     print(f"wrote {out} and {out.with_suffix('.md')}")
-
-
-def this_command() -> str:
-    "The command line and the commit of the code it ran."
-    cmd, rev = command_and_commit('benchmarks/step_time.py')
-    return f"`{cmd}`" + (f" at commit `{rev}`" if rev else '')
 
 
 def markdown(res: dict, command: str) -> str:
