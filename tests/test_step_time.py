@@ -71,4 +71,4 @@ def test_presets_take_turns_and_each_call_drops_its_warmup():
 def test_rounds_and_sequential():
     assert step_time.rounds_and_call_steps(10, 2, 2) == (5, 4)              # 5 rounds of 2 warm-up + 2 counted steps
     assert step_time.rounds_and_call_steps(5, 2, 1) == (3, 3)               # at least --steps counted
-    assert step_time.rounds_and_call_steps(10, 2, 4, sequential=True) == (1, 14)   # one call per preset: the old order
+    assert step_time.rounds_and_call_steps(10, 2, 4, sequential=True) == (1, 14)   # one call per preset, one after the other
