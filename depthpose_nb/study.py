@@ -27,7 +27,8 @@ __all__ = ['STUDY_ROWS', 'PAPER_ROW', 'OWN_TEST', 'STUDY_METRICS', 'FIGURE_ALT',
            'write_untrained', 'evaluate_checkpoint', 'finish_run', 'flat_metrics', 'run_record', 'collect_study',
            't975', 'mean_ci', 'paired_delta', 'verdict', 'seeds_to_resolve', 'study_summary', 'summary_tables',
            'markdown_table', 'curve_figure', 'depth_figure', 'trajectory_figure', 'cost_table', 'environment',
-           'findings', 'report_sections', 'study_markdown', 'study_html', 'write_study_report']
+           'findings', 'other_findings', 'report_sections', 'study_markdown', 'study_html', 'write_study_report',
+           'render_study_report']
 
 # %% ../nbs/21_study.ipynb #c05c93f1
 STUDY_ROWS = {             # name: the TrainConfig fields the row sets on top of the study's base settings
@@ -457,7 +458,8 @@ def environment() -> dict:
 
 def findings(summary: dict, takeoff: float = 0.75) -> list:
     """Helper: the study's plain statements, from `summary` only: take-off per row, the rows whose AbsRel change is
-    resolved, and for the others how many paired seeds the paper's effect would need at this spread."""
+    resolved, for the others how many paired seeds the paper's effect would need at this spread, and the other metrics
+    whose change is resolved (`other_findings`)."""
     rows = summary['rows']
     out = ['Took off (final AbsRel < ' + f'{takeoff:g} x untrained): ' + ', '.join(
         f"{e['row']} {e['took_off']}/{e['n'] - e['missing']}" for e in rows if e['n'] > e['missing']) + '.']
@@ -480,7 +482,19 @@ def findings(summary: dict, takeoff: float = 0.75) -> list:
                         + '; '.join(seen) + '. At this budget these rows do not show the paper\'s effect.')
     if blind: out.append('Not resolved, and too few seeds to resolve the paper\'s effect size: ' + '; '.join(blind)
                          + '. These rows cannot confirm or refute the paper at this budget.')
-    return out
+    return out + [other_findings(rows)]
+
+def other_findings(rows: list) -> str:
+    """Helper: the metrics other than AbsRel whose change against baseline is resolved, with the number of paired
+    comparisons the report makes (every metric of every row) and how many of them chance alone would resolve (5 % each)."""
+    names = {key: head for key, head, _ in STUDY_METRICS}
+    res = [f"{e['row']} {names[k]} {m['verdict']} (Δ {_signed(m['delta'])})" for e in rows for k, m in e['metrics'].items()
+           if k != 'abs_rel' and m['verdict'] in ('better', 'worse')]
+    n = sum(m['verdict'] is not None for e in rows for m in e['metrics'].values())
+    return ('Other metrics against baseline, resolved at this budget: ' + ('; '.join(res) if res else 'none') +
+            f'. The report makes {n} paired comparisons against baseline (every metric of every row); if no row differed from '
+            f'baseline, about {0.05 * n:.1f} of them would still come out resolved (5 % each), so one resolved comparison '
+            'alone is weak evidence.')
 
 def report_sections(summary: dict, env: dict, command: str, rows, seeds, takeoff: float = 0.75, cost=None) -> list:
     """Helper: the report once, as `(kind, content)` pairs that `study_markdown` and `study_html` both render: 'h1', 'h2',
@@ -568,22 +582,36 @@ def study_html(summary: dict, env: dict, command: str, rows, seeds, figures: dic
             f'<style>{_CSS}</style></head><body>\n' + '\n'.join(body) + '\n</body></html>\n')
 
 def write_study_report(study_dir, rows, seeds, command: str, takeoff: float = 0.75, device='cpu') -> dict:
-    """Collect the study folder and write `report.json`, `report.md` (figures as PNG files beside it) and `report.html`;
-    returns their paths."""
+    """Collect the study folder and write `report.json` (everything, per run, and the names of the figures) and the figures
+    as PNG files, then `render_study_report` writes `report.md` and `report.html` from those files; returns their paths."""
     study_dir = Path(study_dir)
     records = collect_study(study_dir, rows, seeds, takeoff)
-    summary, env, cost = study_summary(records, rows), environment(), cost_table()
     figs = {}
     if any(r['status'] == 'ok' for r in records):
         figs = dict(abs_rel_vs_step=curve_figure(records, rows), depth_maps=depth_figure(records, rows, device=device),
                     trajectories=trajectory_figure(records, rows))
         figs = {k: v for k, v in figs.items() if v}
     for k, v in figs.items(): atomic_write(study_dir / f'{k}.png', v)
+    atomic_write(study_dir / 'report.json', json.dumps(dict(environment=environment(), command=command, rows=list(rows),
+                                                            seeds=list(seeds), takeoff=takeoff,
+                                                            summary=study_summary(records, rows), runs=records,
+                                                            figures=list(figs)), indent=1, default=str).encode())
+    return render_study_report(study_dir)
+
+def render_study_report(study_dir) -> dict:
+    """Write `report.md` and `report.html` of the study folder `study_dir` from its `report.json` and the figure PNG files
+    beside it, nothing else but the cost table (`cost_table`, read now), so the text of a finished study re-renders
+    without its runs. Returns the paths {json, md, html}."""
+    study_dir = Path(study_dir)
     paths = dict(json=study_dir / 'report.json', md=study_dir / 'report.md', html=study_dir / 'report.html')
-    atomic_write(paths['json'], json.dumps(dict(environment=env, command=command, rows=list(rows), seeds=list(seeds),
-                                                takeoff=takeoff, summary=summary, runs=records), indent=1, default=str).encode())
-    atomic_write(paths['md'], study_markdown(summary, env, command, rows, seeds, {k: f'{k}.png' for k in figs}, takeoff,
-                                             cost).encode())
-    atomic_write(paths['html'], study_html(summary, env, command, rows, seeds, figs, takeoff, cost).encode())
+    if not paths['json'].is_file():
+        raise FileNotFoundError(f"{paths['json']} not found: a study's report.json is written by study.write_study_report "
+                                "(the job nbs/study.ipynb, `make report`); run the study first, or name its folder")
+    rep = json.loads(paths['json'].read_text())
+    names = rep.get('figures', [k for k in FIGURE_ALT if (study_dir / f'{k}.png').is_file()])   # files before 'figures'
+    args = (rep['summary'], rep['environment'], rep['command'], rep['rows'], rep['seeds'])
+    rest = dict(takeoff=rep['takeoff'], cost=cost_table())
+    atomic_write(paths['md'], study_markdown(*args, {k: f'{k}.png' for k in names}, **rest).encode())
+    atomic_write(paths['html'], study_html(*args, {k: (study_dir / f'{k}.png').read_bytes() for k in names}, **rest).encode())
     return paths
 
