@@ -608,7 +608,8 @@ def render_study_report(study_dir) -> dict:
         raise FileNotFoundError(f"{paths['json']} not found: a study's report.json is written by study.write_study_report "
                                 "(the job nbs/study.ipynb, `make report`); run the study first, or name its folder")
     rep = json.loads(paths['json'].read_text())
-    names = rep.get('figures', [k for k in FIGURE_ALT if (study_dir / f'{k}.png').is_file()])   # files before 'figures'
+    # the figures it names; an older report.json names none: the PNG files there
+    names = rep.get('figures', [k for k in FIGURE_ALT if (study_dir / f'{k}.png').is_file()])
     args = (rep['summary'], rep['environment'], rep['command'], rep['rows'], rep['seeds'])
     rest = dict(takeoff=rep['takeoff'], cost=cost_table())
     atomic_write(paths['md'], study_markdown(*args, {k: f'{k}.png' for k in names}, **rest).encode())
