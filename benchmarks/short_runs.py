@@ -99,19 +99,13 @@ def median_test_depth(cfg, out_dir, frames):
     return statistics.median(meds)
 
 
-def command_and_commit(script: str) -> tuple:
-    "(the command line of this call of `script`, the short commit of the code it runs; '' outside a git checkout)."
+def this_command(script: str = 'benchmarks/short_runs.py') -> dict:
+    "This call of `script`: `command` (the command line), `commit` (short, of the code it ran; '' outside a git checkout)."
     import subprocess
     try: rev = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True, text=True,
                               cwd=Path(__file__).parent).stdout.strip()
     except OSError: rev = ''
-    return ' '.join(shlex.quote(x) for x in ['.venv/bin/python', script, *sys.argv[1:]]), rev
-
-
-def this_command(script: str = 'benchmarks/short_runs.py') -> dict:
-    "This call of `script`: `command` (the command line) and `commit` (of the code it ran; '' outside a git checkout)."
-    cmd, rev = command_and_commit(script)
-    return dict(command=cmd, commit=rev)
+    return dict(command=' '.join(shlex.quote(x) for x in ['.venv/bin/python', script, *sys.argv[1:]]), commit=rev)
 
 
 def command_record(c) -> dict:
