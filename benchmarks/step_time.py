@@ -8,7 +8,9 @@ loop) from fresh networks on sequence 00 of the synthetic benchmark (--data-path
 step (no warm-up). The presets take turns: in each of ceil(--steps / --round-steps) rounds, every preset resumes its run
 for --warmup + --round-steps steps, in the order of the list in even rounds and reversed in odd ones (A B, B A, A B, ...),
 so that a change of the machine's speed during the benchmark (these are shared machines) weighs on every preset alike
-(--sequential: one round, each preset's steps in one call, one preset after the other).
+(--sequential: one round, each preset's steps in one call, one preset after the other). Presets with `compile=...` take
+their turns after all eager calls, among themselves (no eager step runs after compiled code in the process); each
+of their calls compiles afresh, so give them a --warmup that covers the compiling steps (4).
 A call builds its networks afresh, so its first --warmup steps are slower and are not counted; the median time of the
 counted `train_step` calls (logged per step, data loading excluded) is reported, in --out (JSON) and a Markdown table
 beside it (.md) that names the command and commit. The default benchmark is rendered if missing. Alternating
@@ -47,6 +49,8 @@ def round_order(names: list, rounds: int) -> list:
 def interleaved_logs(cfg0, specs: dict, rounds: int, per_call: int, train=training.train) -> tuple:
     """Run every preset of `specs` ({name: (preset, TrainConfig overrides)}, from `parse_run`) as its own run of `train`,
     in `rounds` rounds of one call each of `per_call` steps (`max_steps`), resuming the run, in `round_order`.
+    The eager presets' rounds come first, then the compiled presets' (TrainConfig.compile not 'off') take turns the same
+    way: no eager step runs after compiled code in the process.
     Returns ({name: the run's log.jsonl records, one per step}, {name: its TrainConfig}, [(round, name) of each call])."""
     with tempfile.TemporaryDirectory(prefix='step_time_') as root:
         cfgs = {name: training.validate({**training.asdict(cfg0), 'ablation': preset, 'out_dir': f'{root}/run{i}',
@@ -55,10 +59,11 @@ def interleaved_logs(cfg0, specs: dict, rounds: int, per_call: int, train=traini
                                          'automask_warmup_steps': 0, 'tensorboard': False, **over})
                 for i, (name, (preset, over)) in enumerate(specs.items())}
         calls = []
-        for r, order in enumerate(round_order(list(specs), rounds)):
-            for name in order:
-                print(f"round {r + 1}/{rounds}: {name}", flush=True)
-                train(cfgs[name], max_steps=per_call); calls.append((r, name))
+        for group in ([n for n in specs if cfgs[n].compile == 'off'], [n for n in specs if cfgs[n].compile != 'off']):
+            for r, order in enumerate(round_order(group, rounds)):
+                for name in order:
+                    print(f"round {r + 1}/{rounds}: {name}", flush=True)
+                    train(cfgs[name], max_steps=per_call); calls.append((r, name))
         logs = {name: [json.loads(l) for l in (Path(c.out_dir) / 'log.jsonl').read_text().splitlines()]
                 for name, c in cfgs.items()}
     return logs, cfgs, calls
@@ -88,7 +93,7 @@ def main(argv=None):
     p.add_argument('--round-steps', type=int, default=2, help='counted steps per preset and round')
     p.add_argument('--warmup', type=int, default=2, help='steps per call that are not counted')
     p.add_argument('--sequential', action='store_true', help='one round: each preset runs all its steps, one preset after '
-                   'the other (for compiled presets listed after the eager ones: no eager step after compiled code)')
+                   'the other')
     p.add_argument('--device', default='auto')
     p.add_argument('--precision', default='fp32', choices=training.PRECISIONS, help='TrainConfig.precision of every preset')
     p.add_argument('--presets', nargs='*', default=list(training.ABLATIONS))
@@ -112,6 +117,7 @@ def main(argv=None):
     # in log.jsonl (`seconds`), data loading excluded
     rounds, per_call = rounds_and_call_steps(a.steps, a.round_steps, a.warmup, a.sequential)
     logs, cfgs, _ = interleaved_logs(cfg0, specs, rounds, per_call)
+    res['compiled_presets'] = [n for n in a.presets if cfgs[n].compile != 'off']
     for name in a.presets:
         rec = res['presets'][name] = summarise(measured(logs[name], per_call, a.warmup), cfgs[name])
         print(f"{name:20s} {rec['median_s']:7.3f} s/step", flush=True)
@@ -144,11 +150,12 @@ def main(argv=None):
 
 def markdown(res: dict, command: str) -> str:
     "The table of a result: each preset's median step time (s) and its ratio to baseline, with the machine and the command."
-    m = res['machine']
+    m, compiled = res['machine'], res.get('compiled_presets')
+    order = ("one preset after the other" if res.get('settings', {}).get('sequential') else
+             "the presets taking turns in rounds (A B, B A, ...)" +
+             (", the compiled ones (" + ', '.join(f'`{n}`' for n in compiled) + ") after all eager steps" if compiled else ''))
     lines = [f"Written by {command} ({m['device']}, torch {m['torch']}, {m['threads']} threads, {m['processor'] or m['platform']}). "
-             "Median seconds per train_step, " + ("one preset after the other" if res.get('settings', {}).get('sequential')
-                                                  else "the presets taking turns in rounds (A B, B A, ...)") +
-             "; an alternating preset: the mean of its median depth and pose step.", '',
+             f"Median seconds per train_step, {order}; an alternating preset: the mean of its median depth and pose step.", '',
              '| preset | s/step | depth step | pose step | x baseline |', '|---|---|---|---|---|']
     f = lambda v: f'{v:.3f}' if isinstance(v, (int, float)) else '-'
     for name, r in res['presets'].items():

@@ -26,6 +26,8 @@ def test_markdown_table():
     assert md.startswith('Written by `cmd` (cpu, torch 2, 2 threads, x)')
     assert '| `full` | 3.000 | 4.000 | 2.000 | 1.500 |' in md and '| `baseline` | 2.000 | - | - | 1.000 |' in md
     assert 'taking turns' in md and 'one preset after the other' in step_time.markdown({**res, 'settings': {'sequential': True}}, '`cmd`')
+    md = step_time.markdown({**res, 'compiled_presets': ['full:compile=inductor']}, '`cmd`')
+    assert 'taking turns in rounds (A B, B A, ...), the compiled ones (`full:compile=inductor`) after all eager steps;' in md
 
 
 def fake_train(calls, seconds):
@@ -72,3 +74,17 @@ def test_rounds_and_sequential():
     assert step_time.rounds_and_call_steps(10, 2, 2) == (5, 4)              # 5 rounds of 2 warm-up + 2 counted steps
     assert step_time.rounds_and_call_steps(5, 2, 1) == (3, 3)               # at least --steps counted
     assert step_time.rounds_and_call_steps(10, 2, 4, sequential=True) == (1, 14)   # one call per preset, one after the other
+
+
+def test_compiled_presets_take_turns_after_every_eager_call():
+    """Eager presets take turns first, then the compiled ones (compile != 'off') take turns among themselves: no eager step
+    runs after compiled code in the process, and a change of the machine's speed weighs on each group's presets alike."""
+    cfg0 = step_time.training.validate(dict(ablation='baseline', progress=False))
+    names = ['baseline:compile=aot_eager', 'baseline', 'full:compile=aot_eager', 'full']
+    specs = {n: step_time.parse_run(n) for n in names}
+    calls = []
+    logs, cfgs, order = step_time.interleaved_logs(cfg0, specs, rounds=2, per_call=2, train=fake_train(calls, lambda n, k: 1.))
+    assert order == [(0, 'baseline'), (0, 'full'), (1, 'full'), (1, 'baseline'),
+                     (0, 'baseline:compile=aot_eager'), (0, 'full:compile=aot_eager'),
+                     (1, 'full:compile=aot_eager'), (1, 'baseline:compile=aot_eager')]
+    assert [len(logs[n]) for n in names] == [4, 4, 4, 4] and cfgs['full:compile=aot_eager'].compile == 'aot_eager'
