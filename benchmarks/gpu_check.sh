@@ -5,7 +5,8 @@
 #
 # 1. the notebook cells flagged `#| cuda` (nbdev_test --flags cuda) of every notebook that has them;
 # 2. benchmarks/step_time.py for baseline and full at 640x192, batch 4, in fp32 and in bf16 (ratios: full / baseline);
-# 3. step_time.py in fp32 for baseline and full, eager and with compile=inductor (4 warm-up steps: the compiling ones);
+# 3. step_time.py in fp32 for baseline and full, eager and with compile=inductor (one call each, the compiled after the
+#    eager; 4 warm-up steps: the compiling ones);
 # 4. a smoke training run of nbs/train.ipynb on the GPU (papermill, -p device cuda);
 # 5. with 2 or more GPUs: the same smoke run in 2 processes (depthpose-train -p nproc 2: torchrun, DDP, NCCL).
 # Everything lands in OUT_DIR/gpu_check.json (each part: ok, seconds, and its numbers or the tail of its output);
@@ -29,7 +30,7 @@ for prec in fp32 bf16; do
        --steps 6 --warmup 2 --presets baseline full --precision "$prec" --out "$OUT/step_time_$prec.json"
 done
 part step_time_compile 240 "$PY" benchmarks/step_time.py --device cuda --height 192 --width 640 --batch-size 4 \
-     --steps 6 --warmup 4 --presets baseline full baseline:compile=inductor full:compile=inductor \
+     --steps 6 --round-steps 6 --warmup 4 --presets baseline full baseline:compile=inductor full:compile=inductor \
      --out "$OUT/step_time_compile.json"
 part smoke_train 150 "$BIN/papermill" nbs/train.ipynb "$OUT/smoke_train.ipynb" -p smoke True -p device cuda \
      -p out_dir "$OUT/smoke_run" -p data_path "$OUT/data/synthetic"
