@@ -13,7 +13,9 @@ their turns after all eager calls, among themselves (no eager step runs after co
 of their calls compiles afresh, so give them a --warmup that covers the compiling steps (4).
 A call builds its networks afresh, so its first --warmup steps are slower and are not counted; the median time of the
 counted `train_step` calls (logged per step, data loading excluded) is reported, in --out (JSON) and a Markdown table
-beside it (.md) that names the command and commit. The default benchmark is rendered if missing. Alternating
+beside it (.md) that names the command and commit, with its ratio to baseline's, and the ratio paired by round (each
+round's median step over baseline's in that round: mean and 95 % interval over the rounds, which shows how much of a
+ratio is the noise of the machine). The default benchmark is rendered if missing. Alternating
 presets alternate depth and pose steps, whose times differ by ~2x: the median of such a two-peaked sample is not a typical
 step, so their `median_s` is the mean of the median depth step and the median pose step (with even --warmup and
 --round-steps each round counts one of each per pair; both medians are recorded too). Numbers depend on the machine: the
@@ -23,7 +25,7 @@ import argparse, json, math, platform, statistics, sys, tempfile, time
 from pathlib import Path
 import torch
 
-from depthpose_nb import training, icp, epipolar, geometry
+from depthpose_nb import training, icp, epipolar, geometry, study
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from short_runs import parse_run, this_command, command_markdown     # 'NAME' or 'NAME:field=value,...'; the command line
@@ -69,9 +71,23 @@ def interleaved_logs(cfg0, specs: dict, rounds: int, per_call: int, train=traini
     return logs, cfgs, calls
 
 
+def rounds_of(log: list, per_call: int, warmup: int) -> list:
+    """The records of `log` (one per step, in order, `per_call` steps per call: one call per round) that count, per round:
+    each call's steps after its first `warmup`."""
+    return [log[i + warmup:i + per_call] for i in range(0, len(log), per_call)]
+
+
 def measured(log: list, per_call: int, warmup: int) -> list:
-    "The records of `log` (one per step, in order, `per_call` steps per call) that count: each call's steps after its first `warmup`."
-    return [r for i, r in enumerate(log) if i % per_call >= warmup]
+    "The records of `log` that count (`rounds_of`), in one list."
+    return [r for recs in rounds_of(log, per_call, warmup) for r in recs]
+
+
+def ratio_per_round(times: list, base_times: list) -> dict:
+    """A preset's step time over baseline's in each round (`times[r] / base_times[r]`, both `summarise`d per round), and
+    the mean and 95 % half-width (Student's t) of these ratios: a change of the machine's speed between rounds weighs on
+    both sides of each ratio, so the interval shows what is left, the noise within a round."""
+    ratios = [t / b for t, b in zip(times, base_times, strict=True)]
+    return dict(ratios=ratios, **study.mean_ci(ratios))
 
 
 def summarise(records: list, cfg) -> dict:
@@ -120,10 +136,14 @@ def main(argv=None):
     res['compiled_presets'] = [n for n in a.presets if cfgs[n].compile != 'off']
     for name in a.presets:
         rec = res['presets'][name] = summarise(measured(logs[name], per_call, a.warmup), cfgs[name])
+        rec['per_round_s'] = [summarise(recs, cfgs[name])['median_s'] for recs in rounds_of(logs[name], per_call, a.warmup)]
         print(f"{name:20s} {rec['median_s']:7.3f} s/step", flush=True)
-    base = res['presets'].get('baseline', {}).get('median_s')
+    base = res['presets'].get('baseline')
     if base:
-        for v in res['presets'].values(): v['relative_to_baseline'] = v['median_s'] / base
+        for name, v in res['presets'].items():
+            v['relative_to_baseline'] = v['median_s'] / base['median_s']
+            if name not in res['compiled_presets']:       # the compiled ones' rounds come after baseline's: not paired
+                v['ratio_per_round'] = ratio_per_round(v['per_round_s'], base['per_round_s'])
     # The two costly parts in isolation, on the batch's GT-free network depth (random init is fine for timing).
     B, S, H, W = a.batch_size, 2, a.height, a.width
     with torch.no_grad():
@@ -155,12 +175,17 @@ def markdown(res: dict, command: str) -> str:
              "the presets taking turns in rounds (A B, B A, ...)" +
              (", the compiled ones (" + ', '.join(f'`{n}`' for n in compiled) + ") after all eager steps" if compiled else ''))
     lines = [f"Written by {command} ({m['device']}, torch {m['torch']}, {m['threads']} threads, {m['processor'] or m['platform']}). "
-             f"Median seconds per train_step, {order}; an alternating preset: the mean of its median depth and pose step.", '',
-             '| preset | s/step | depth step | pose step | x baseline |', '|---|---|---|---|---|']
+             f"Median seconds per train_step, {order}; an alternating preset: the mean of its median depth and pose step. "
+             "x baseline: the ratio of the medians; per round: the mean of each round's ratio (the preset's median step in "
+             "the round over baseline's in the same round) ± its 95 % half-width over the rounds (Student's t).", '',
+             '| preset | s/step | depth step | pose step | x baseline | x baseline per round |', '|---|---|---|---|---|---|']
     f = lambda v: f'{v:.3f}' if isinstance(v, (int, float)) else '-'
+    def paired(r):
+        if not r or r.get('mean') is None: return '-'
+        return f"{r['mean']:.3f}" + (f" ± {r['half']:.3f}" if r.get('half') is not None else '') + f" ({r['n']} rounds)"
     for name, r in res['presets'].items():
         lines.append(f"| `{name}` | {f(r['median_s'])} | {f(r.get('median_depth_step_s'))} | {f(r.get('median_pose_step_s'))} | "
-                     f"{f(r.get('relative_to_baseline'))} |")
+                     f"{f(r.get('relative_to_baseline'))} | {paired(r.get('ratio_per_round'))} |")
     lines += ['', f"ICP per step {f(res.get('icp_per_step_s'))} s; Eq. (13) per step {f(res.get('eq13_per_step_s'))} s."]
     return '\n'.join(lines) + '\n'
 

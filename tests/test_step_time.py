@@ -24,7 +24,9 @@ def test_markdown_table():
                icp_per_step_s=0.3, eq13_per_step_s=1e-4)
     md = step_time.markdown(res, '`cmd`')
     assert md.startswith('Written by `cmd` (cpu, torch 2, 2 threads, x)')
-    assert '| `full` | 3.000 | 4.000 | 2.000 | 1.500 |' in md and '| `baseline` | 2.000 | - | - | 1.000 |' in md
+    assert '| `full` | 3.000 | 4.000 | 2.000 | 1.500 | - |' in md and '| `baseline` | 2.000 | - | - | 1.000 | - |' in md
+    res['presets']['full']['ratio_per_round'] = dict(ratios=[1.4, 1.6], mean=1.5, half=1.2706, sd=0.1414, n=2)
+    assert '| `full` | 3.000 | 4.000 | 2.000 | 1.500 | 1.500 ± 1.271 (2 rounds) |' in step_time.markdown(res, '`cmd`')
     assert 'taking turns' in md and 'one preset after the other' in step_time.markdown({**res, 'settings': {'sequential': True}}, '`cmd`')
     md = step_time.markdown({**res, 'compiled_presets': ['full:compile=inductor']}, '`cmd`')
     assert 'taking turns in rounds (A B, B A, ...), the compiled ones (`full:compile=inductor`) after all eager steps;' in md
@@ -88,3 +90,21 @@ def test_compiled_presets_take_turns_after_every_eager_call():
                      (0, 'baseline:compile=aot_eager'), (0, 'full:compile=aot_eager'),
                      (1, 'full:compile=aot_eager'), (1, 'baseline:compile=aot_eager')]
     assert [len(logs[n]) for n in names] == [4, 4, 4, 4] and cfgs['full:compile=aot_eager'].compile == 'aot_eager'
+
+
+def test_ratio_per_round_pairs_each_round():
+    """Each round's step time of a preset over baseline's in the same round, then their mean and 95 % interval: a machine
+    that slows down by half of its speed per round leaves every round's ratio at the preset's true cost (1.5 here)."""
+    cfg0 = step_time.training.validate(dict(ablation='baseline', progress=False))
+    specs = {'baseline': step_time.parse_run('baseline'), 'full': step_time.parse_run('full')}
+    def seconds(name, k):        # per call 2 warm-up (100 s) + 2 counted steps; full: depth 4 s, pose 2 s; baseline 2 s
+        if k % 4 < 2: return 100.
+        slow = 1 + 0.5 * (k // 4)
+        return slow * (2. if name == 'baseline' else 4. if k % 2 == 0 else 2.)
+    logs, cfgs, _ = step_time.interleaved_logs(cfg0, specs, rounds=4, per_call=4, train=fake_train([], seconds))
+    per = {n: [step_time.summarise(recs, cfgs[n])['median_s'] for recs in step_time.rounds_of(logs[n], 4, 2)] for n in logs}
+    assert per['baseline'] == [2.0, 3.0, 4.0, 5.0] and per['full'] == [3.0, 4.5, 6.0, 7.5]
+    r = step_time.ratio_per_round(per['full'], per['baseline'])
+    assert r['ratios'] == [1.5] * 4 and r['mean'] == pytest.approx(1.5) and r['half'] == pytest.approx(0) and r['n'] == 4
+    r = step_time.ratio_per_round([3., 4.5, 6., 6.], [2., 3., 4., 5.])          # the last round 1.2: an interval around 1.425
+    assert r['mean'] == pytest.approx(1.425) and 0.2 < r['half'] < 0.3
