@@ -38,3 +38,17 @@ def test_index_lists_every_notebook():
     assert not missing, f'nbs/index.ipynb does not list {missing}'
     for nb, mod in rows.items():
         if re.match(r'\d\d_', nb): assert (ROOT / 'depthpose_nb' / f'{mod}.py').exists(), f'{nb}: no module {mod}'
+
+def test_results_table_commands_wrote_their_files():
+    """Each row of the README's results table that gives a command for a `benchmarks/` file gives one that the file itself
+    names (its "Written by" line, or the list of commands at its top): the README cites what measured the committed table."""
+    rows = [l for l in (ROOT / 'README.md').read_text().splitlines() if re.match(r'^\| `benchmarks/\w+\.md`', l)]
+    assert len(rows) >= 5, 'the README has no results table of benchmarks/ files'
+    wrong = []
+    for row in rows:
+        name = re.match(r'^\| `(benchmarks/\w+\.md)`', row).group(1)
+        command = re.search(r'`(\.venv/bin/python benchmarks/[^`]+)`', row.split('|')[3])
+        if command is None: continue                   # "in the file"
+        named = re.findall(r'`(\.venv/bin/python benchmarks/[^`]+)`', (ROOT / name).read_text())
+        if command.group(1) not in named: wrong.append(f'{name}: {command.group(1)}')
+    assert not wrong, f'README cites commands that its files do not name (run them, or cite the file\'s command): {wrong}'
