@@ -428,10 +428,12 @@ def cost_table(bench_dir=None):
     b = Path(bench_dir) if bench_dir is not None else Path(training.__file__).resolve().parents[1] / 'benchmarks'
     try: d, head = json.loads((b / 'step_time.json').read_text()), (b / 'step_time.md').read_text().splitlines()[0]
     except (OSError, ValueError, IndexError): return None
-    t = [['preset', 's/step', 'depth step (s)', 'pose step (s)', 'x baseline']]
+    t = [['preset', 's/step', 'depth step (s)', 'pose step (s)', 'x baseline', 'x baseline per round']]
     for name, v in d['presets'].items():
         f = lambda k: f"{v[k]:.3f}" if v.get(k) is not None else '-'
-        t.append([name, f('median_s'), f('median_depth_step_s'), f('median_pose_step_s'), f('relative_to_baseline')])
+        r = v.get('ratio_per_round')              # mean ± 95 % half-width of the per-round ratios (benchmarks/step_time.py)
+        paired = f"{_pm(r)} ({r['n']} rounds)" if r and r.get('mean') is not None else '-'
+        t.append([name, f('median_s'), f('median_depth_step_s'), f('median_pose_step_s'), f('relative_to_baseline'), paired])
     return head, t
 
 def _html_table(rows: list) -> str:
