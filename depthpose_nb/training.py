@@ -599,7 +599,11 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: Pro
                     save_last(epoch, b + 1)
                     return distributed.broadcast_object(dict(history=history, stopped_at=step))
             skip = pos = 0
-            for s in schedulers.values(): s.step()
+            # the schedules count epochs (restored on resume): torch's warning that an optimiser has not stepped in this
+            # process before its schedule's first step misfires when a resumed run trains one network before the epoch ends
+            with warnings.catch_warnings():
+                warnings.filterwarnings('ignore', 'Detected call of `lr_scheduler.step', UserWarning)
+                for s in schedulers.values(): s.step()
             rec = dict(epoch=epoch + 1, step=step, seconds=time.time() - t0, lr=optimizers['depth'].param_groups[0]['lr'],
                        train={k: sums[k] / counts[k] for k in sums})
             if main and ((epoch + 1) % cfg.eval_every == 0 or epoch + 1 == cfg.epochs):
