@@ -177,12 +177,14 @@ def markdown(res: dict, command: str) -> str:
     lines = [f"Written by {command} ({m['device']}, torch {m['torch']}, {m['threads']} threads, {m['processor'] or m['platform']}). "
              f"Median seconds per train_step, {order}; an alternating preset: the mean of its median depth and pose step. "
              "x baseline: the ratio of the medians; per round: the mean of each round's ratio (the preset's median step in "
-             "the round over baseline's in the same round) ± its 95 % half-width over the rounds (Student's t).", '',
+             "the round over baseline's in the same round) ± its 95 % half-width over the rounds (Student's t)" +
+             ("; not for the compiled presets, whose rounds run after baseline's." if compiled else '.'), '',
              '| preset | s/step | depth step | pose step | x baseline | x baseline per round |', '|---|---|---|---|---|---|']
     f = lambda v: f'{v:.3f}' if isinstance(v, (int, float)) else '-'
     def paired(r):
         if not r or r.get('mean') is None: return '-'
-        return f"{r['mean']:.3f}" + (f" ± {r['half']:.3f}" if r.get('half') is not None else '') + f" ({r['n']} rounds)"
+        return (f"{r['mean']:.3f}" + (f" ± {r['half']:.3f}" if r.get('half') is not None else '') +
+                f" ({r['n']} round{'s' if r['n'] != 1 else ''})")
     for name, r in res['presets'].items():
         lines.append(f"| `{name}` | {f(r['median_s'])} | {f(r.get('median_depth_step_s'))} | {f(r.get('median_pose_step_s'))} | "
                      f"{f(r.get('relative_to_baseline'))} | {paired(r.get('ratio_per_round'))} |")

@@ -432,7 +432,7 @@ def cost_table(bench_dir=None):
     for name, v in d['presets'].items():
         f = lambda k: f"{v[k]:.3f}" if v.get(k) is not None else '-'
         r = v.get('ratio_per_round')              # mean ± 95 % half-width of the per-round ratios (benchmarks/step_time.py)
-        paired = f"{_pm(r)} ({r['n']} rounds)" if r and r.get('mean') is not None else '-'
+        paired = f"{_pm(r)} ({r['n']} round{'s' if r['n'] != 1 else ''})" if r and r.get('mean') is not None else '-'
         t.append([name, f('median_s'), f('median_depth_step_s'), f('median_pose_step_s'), f('relative_to_baseline'), paired])
     return head, t
 

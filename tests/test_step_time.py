@@ -30,6 +30,9 @@ def test_markdown_table():
     assert 'taking turns' in md and 'one preset after the other' in step_time.markdown({**res, 'settings': {'sequential': True}}, '`cmd`')
     md = step_time.markdown({**res, 'compiled_presets': ['full:compile=inductor']}, '`cmd`')
     assert 'taking turns in rounds (A B, B A, ...), the compiled ones (`full:compile=inductor`) after all eager steps;' in md
+    assert "over the rounds (Student's t); not for the compiled presets, whose rounds run after baseline's." in md
+    res['presets']['full']['ratio_per_round'] = dict(ratios=[1.5], mean=1.5, half=None, sd=None, n=1)     # --sequential
+    assert '| 1.500 | 1.500 (1 round) |' in step_time.markdown(res, '`cmd`')
 
 
 def fake_train(calls, seconds):
