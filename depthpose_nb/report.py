@@ -234,8 +234,8 @@ def load_bench(path):
 
 def cost_rows(bench: dict) -> list:
     """Helper (report): per preset of the benchmark (Table III order first): dict(name, median_s (s/step), relative (the file's
-    relative_to_baseline = median / baseline's median; computed so when the file lacks it), paper_hours, paper_relative
-    (h/epoch / 0.8 h))."""
+    relative_to_baseline = median / baseline's median; computed so when the file lacks it), paired (the file's
+    ratio_per_round: mean, half, n of the ratios paired by round, or None), paper_hours, paper_relative (h/epoch / 0.8 h))."""
     presets = bench['presets']; base = presets.get('baseline', {}).get('median_s')
     names = [n for n in ABLATIONS if n in presets] + [n for n in presets if n not in ABLATIONS]
     rows = []
@@ -244,7 +244,7 @@ def cost_rows(bench: dict) -> list:
         rel = p.get('relative_to_baseline')
         if rel is None and base and p.get('median_s') is not None: rel = p['median_s'] / base
         ph = PAPER_HOURS_PER_EPOCH.get(n)
-        rows.append(dict(name=n, median_s=p.get('median_s'), relative=rel, paper_hours=ph,
+        rows.append(dict(name=n, median_s=p.get('median_s'), relative=rel, paired=p.get('ratio_per_round'), paper_hours=ph,
                          paper_relative=None if ph is None else ph / PAPER_HOURS_PER_EPOCH['baseline']))
     return rows
 
@@ -268,9 +268,13 @@ def cost_markdown(bench, bench_path, run_rows: list) -> str:
     if bench is None:
         out = [f"**Benchmark not run**: no file at `{bench_path}`. Make it with `{BENCH_COMMAND}`."]
     else:
-        out = ['| Preset | s/step (median) | relative to baseline | paper: h/epoch | paper: relative |', '|---|---|---|---|---|']
+        out = ['| Preset | s/step (median) | relative to baseline | paired by round (95 %) | paper: h/epoch | paper: relative |',
+               '|---|---|---|---|---|---|']
         for r in cost_rows(bench):
-            out.append(f"| {r['name']} | {fmt(r['median_s'])} | " + ('–' if r['relative'] is None else f"{r['relative']:.2f}x") + f" | {fmt(r['paper_hours'], 1)} | "
+            q = r['paired']
+            paired = ('–' if not q or q.get('mean') is None else f"{q['mean']:.2f}x" +
+                      (f" ± {q['half']:.2f}" if q.get('half') is not None else '') + f" ({q['n']} round{'s' if q['n'] != 1 else ''})")
+            out.append(f"| {r['name']} | {fmt(r['median_s'])} | " + ('–' if r['relative'] is None else f"{r['relative']:.2f}x") + f" | {paired} | {fmt(r['paper_hours'], 1)} | "
                        + ('–' if r['paper_relative'] is None else f"{r['paper_relative']:.1f}x") + ' |')
         g = lambda k: bench.get(k)
         ratio = g('eq13_direct_NxN_one_pair_s') / g('eq13_9x9_one_pair_s') if g('eq13_direct_NxN_one_pair_s') and g('eq13_9x9_one_pair_s') else None
