@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from torch.utils.data import DataLoader
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from . import evaluation, geometry, kitti, make3d, networks, photometric
 from .config import data_root, resolve_device

@@ -7,7 +7,7 @@ from __future__ import annotations
 import hashlib, json, shutil, warnings
 from pathlib import Path
 import cv2, numpy as np, torch
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from .data import MissingDataError, atomic_write, scale_intrinsics_np, write_calib, write_times
 from .geometry import kitti_intrinsics

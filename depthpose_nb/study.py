@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import scipy.stats
 import torch
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from . import training
 from .config import TrainConfig, validate, smoke_config, data_root

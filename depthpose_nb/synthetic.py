@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, asdict, replace
 from pathlib import Path
 import numpy as np
 import cv2
-from tqdm.auto import tqdm
+from tqdm import tqdm
 from .data import (atomic_write, write_calib, write_times, write_kitti_poses, write_frame,
                                missing_frames, FRAME_DIRS)
 

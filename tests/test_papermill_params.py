@@ -45,6 +45,11 @@ def test_p_values_reach_the_run(tmp_path):
     assert cfg['ablation']['terms']['l3d'] == 'log' and cfg['ablation']['terms']['ep'] is False
     m = json.loads((out / 'metrics.json').read_text())
     assert 'abs_rel' in m['final']['mean']
+    # what a new user sees: no warning in the executed notebook (e.g. tqdm's "IProgress not found" without ipywidgets)
+    cells = json.loads((tmp_path / 'out.ipynb').read_text())['cells']
+    warned = [''.join(o['text'])[:200] for c in cells for o in c.get('outputs', [])
+              if o.get('name') == 'stderr' and 'Warning' in ''.join(o['text'])]
+    assert not warned, warned
 
 def test_unknown_ablation_fails_and_lists_valid(tmp_path):
     r = run_pm(tmp_path, ('smoke', True), ('ablation', 'no_such_row'), ('out_dir', tmp_path / 'run'))
