@@ -18,8 +18,9 @@ from .data import read_calib_file, resize_image
 from .evaluate import predict_depth_batch, resize_depth
 
 # %% auto #0
-__all__ = ['IMAGE_EXTS', 'KITTI_NORMALISED_K', 'list_inputs', 'iter_frames', 'read_intrinsics', 'predict_stream', 'run_stream',
-           'colorize_depth', 'write_kitti_trajectory', 'trajectory_plot', 'predict', 'build_parser', 'main']
+__all__ = ['IMAGE_EXTS', 'KITTI_NORMALISED_K', 'NO_INTRINSICS', 'list_inputs', 'iter_frames', 'read_intrinsics', 'predict_stream',
+           'run_stream', 'colorize_depth', 'write_kitti_trajectory', 'trajectory_plot', 'predict', 'build_parser',
+           'main']
 
 # %% ../nbs/23_predict.ipynb #b81fd51b
 IMAGE_EXTS = ('.png', '.jpg', '.jpeg', '.bmp', '.tif', '.tiff', '.webp', '.ppm', '.pgm')
@@ -81,12 +82,15 @@ def iter_frames(source: dict):
 # %% ../nbs/23_predict.ipynb #93d04f8b
 KITTI_NORMALISED_K = ((0.58, 0., 0.5), (0., 1.92, 0.5))      # monodepth2's KITTI intrinsics, in units of width / height
 
-def read_intrinsics(spec, width: int, height: int) -> tuple:
+NO_INTRINSICS = ("no --intrinsics: using KITTI's normalised intrinsics; depth and trajectory are relative (monocular: "
+                 "known up to a scale)")
+
+def read_intrinsics(spec, width: int, height: int, warn: bool = True) -> tuple:
     """`(K (3,3) float64 in pixels of a width x height input, source)`: `spec` 'fx,fy,cx,cy', a KITTI calibration file
-    (`P2` or `P_rect_02`), or None for `KITTI_NORMALISED_K` scaled to the input (with a warning)."""
+    (`P2` or `P_rect_02`), or None for `KITTI_NORMALISED_K` scaled to the input (with the warning `NO_INTRINSICS`
+    unless `warn=False`)."""
     if spec is None:
-        warnings.warn("no --intrinsics: using KITTI's normalised intrinsics; depth and trajectory are relative (monocular: "
-                      "known up to a scale)")
+        if warn: warnings.warn(NO_INTRINSICS)
         K = np.eye(3); K[:2] = np.array(KITTI_NORMALISED_K) * [[width], [height]]
         return K, 'kitti-normalised'
     if Path(spec).is_file():
@@ -178,6 +182,7 @@ def predict(checkpoint, inputs, out_dir, height: int | None = None, width: int |
     rec = dict(checkpoint=str(checkpoint), source=meta['source'], network_size=[H, W], depth_range=[meta['min_depth'], meta['max_depth']],
                scale=scale, inputs=[])
     total = sum(len(s['frames']) if isinstance(s['frames'], list) else (s['frames'] or 0) for s in sources)
+    if intrinsics is None: warnings.warn(NO_INTRINSICS)           # once, before the progress bar starts
     bar = tqdm(total=total or None, desc='frames', unit='frame', disable=not progress)
     for s in sources:
         seq = s['kind'] != 'image'
@@ -188,7 +193,7 @@ def predict(checkpoint, inputs, out_dir, height: int | None = None, width: int |
             try: name, rgb, depth = next(gen)
             except StopIteration as e: poses = e.value; break
             if n == 0:
-                K, k_src = read_intrinsics(intrinsics, rgb.shape[1], rgb.shape[0])     # per input: its own size
+                K, k_src = read_intrinsics(intrinsics, rgb.shape[1], rgb.shape[0], warn=False)   # per input: its own size
                 entry.update(size=list(rgb.shape[:2]), intrinsics=K.tolist(), intrinsics_source=k_src)
             np.save(out / f'{name}_depth.npy', depth)
             col = colorize_depth(depth)
