@@ -186,9 +186,14 @@ def read_checkpoint(path) -> dict:
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint not found: '{path}'. Pass a file written by depthpose_nb training: "
                                 "RUN/checkpoints/last.pt (resumable state) or RUN/checkpoints/epoch_NN.pt (weights)")
+    if not zipfile.is_zipfile(path):                   # torch.save writes a zip archive; torch.load's own text misleads here
+        raise ValueError(f"cannot read checkpoint {path}: not a zip archive, the format torch.save writes: the file is "
+                         "truncated (a copy or download that stopped early) or not a depthpose_nb checkpoint. Pass "
+                         "RUN/checkpoints/last.pt or epoch_NN.pt written by depthpose_nb training; to start a run afresh, "
+                         "delete it or use another out_dir")
     try: state = torch.load(path, map_location='cpu', weights_only=True)
     except Exception as e:
-        if isinstance(e, pickle.UnpicklingError) and zipfile.is_zipfile(path):   # objects whose unpickling can run code
+        if isinstance(e, pickle.UnpicklingError):           # a zip of objects whose unpickling can run code
             raise ValueError(needs_pickle_message(path, e)) from None
         raise ValueError(f"cannot read checkpoint {path}: torch.load failed ({type(e).__name__}: {str(e)[:160]}). It is corrupt "
                          "or not a depthpose_nb checkpoint: pass RUN/checkpoints/last.pt or epoch_NN.pt written by "
