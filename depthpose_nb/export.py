@@ -4,7 +4,7 @@
 
 # %% ../nbs/24_export.ipynb #d9b12542
 from __future__ import annotations
-import argparse, contextlib, io, warnings
+import argparse, contextlib, io, logging, warnings
 from pathlib import Path
 import torch
 
@@ -41,10 +41,13 @@ def _save(module, example: tuple, fmt: str, out: Path, names_in, names_out):
     if fmt == 'torchscript':
         torch.jit.trace(module, example, check_trace=True).save(str(out)); return
     batch = torch.export.Dim('batch', min=1)
+    log = logging.getLogger('torch.onnx')          # its registry logs each torchvision op it skips without torchvision
+    level = log.level
     with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():       # the exporter's progress lines
-        warnings.simplefilter('ignore')
-        torch.onnx.export(module, example, str(out), input_names=list(names_in), output_names=list(names_out),
-                          dynamic_shapes=tuple({0: batch} for _ in example), dynamo=True)
+        warnings.simplefilter('ignore'); log.setLevel(logging.ERROR)
+        try: torch.onnx.export(module, example, str(out), input_names=list(names_in), output_names=list(names_out),
+                               dynamic_shapes=tuple({0: batch} for _ in example), dynamo=True)
+        finally: log.setLevel(level)
 
 def export_checkpoint(checkpoint, out, fmt: str = 'onnx', pose: bool = False, height: int | None = None,
                       width: int | None = None) -> list:
