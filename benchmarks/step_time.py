@@ -181,13 +181,9 @@ def markdown(res: dict, command: str) -> str:
              ("; not for the compiled presets, whose rounds run after baseline's." if compiled else '.'), '',
              '| preset | s/step | depth step | pose step | x baseline | x baseline per round |', '|---|---|---|---|---|---|']
     f = lambda v: f'{v:.3f}' if isinstance(v, (int, float)) else '-'
-    def paired(r):
-        if not r or r.get('mean') is None: return '-'
-        return (f"{r['mean']:.3f}" + (f" ± {r['half']:.3f}" if r.get('half') is not None else '') +
-                f" ({r['n']} round{'s' if r['n'] != 1 else ''})")
     for name, r in res['presets'].items():
         lines.append(f"| `{name}` | {f(r['median_s'])} | {f(r.get('median_depth_step_s'))} | {f(r.get('median_pose_step_s'))} | "
-                     f"{f(r.get('relative_to_baseline'))} | {paired(r.get('ratio_per_round'))} |")
+                     f"{f(r.get('relative_to_baseline'))} | {study.per_round_text(r.get('ratio_per_round'))} |")
     lines += ['', f"ICP per step {f(res.get('icp_per_step_s'))} s; Eq. (13) per step {f(res.get('eq13_per_step_s'))} s."]
     return '\n'.join(lines) + '\n'
 

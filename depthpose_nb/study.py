@@ -26,9 +26,9 @@ __all__ = ['STUDY_ROWS', 'PAPER_ROW', 'OWN_TEST', 'STUDY_METRICS', 'FIGURE_ALT',
            'run_folder', 'study_plan', 'run_finished', 'run_study', 'eval_target', 'untrained_folder',
            'write_untrained', 'evaluate_checkpoint', 'finish_run', 'flat_metrics', 'run_record', 'collect_study',
            't975', 'mean_ci', 'paired_delta', 'verdict', 'seeds_to_resolve', 'study_summary', 'summary_tables',
-           'markdown_table', 'curve_figure', 'depth_figure', 'trajectory_figure', 'cost_table', 'environment',
-           'findings', 'other_findings', 'report_sections', 'study_markdown', 'study_html', 'write_study_report',
-           'render_study_report']
+           'markdown_table', 'curve_figure', 'depth_figure', 'trajectory_figure', 'per_round_text', 'cost_table',
+           'environment', 'findings', 'other_findings', 'report_sections', 'study_markdown', 'study_html',
+           'write_study_report', 'render_study_report']
 
 # %% ../nbs/21_study.ipynb #c05c93f1
 STUDY_ROWS = {             # name: the TrainConfig fields the row sets on top of the study's base settings
@@ -422,6 +422,11 @@ def trajectory_figure(records: list, rows) -> bytes | None:
     fig.tight_layout()
     return _png(fig)
 
+def per_round_text(r: dict | None) -> str:
+    "Helper: a ratio paired by round (`benchmarks/step_time.py`'s `ratio_per_round`: mean, half, n) as 'mean ± half (n rounds)', or '-'."
+    if not r or r.get('mean') is None: return '-'
+    return f"{_pm(r)} ({r['n']} round{'s' if r['n'] != 1 else ''})"
+
 def cost_table(bench_dir=None):
     """Helper: `(sentence, table rows)` from `benchmarks/step_time.json` and the first line of `step_time.md` (the command
     that wrote them), or None when the files are not there (an installed package has no benchmarks folder)."""
@@ -431,9 +436,8 @@ def cost_table(bench_dir=None):
     t = [['preset', 's/step', 'depth step (s)', 'pose step (s)', 'x baseline', 'x baseline per round']]
     for name, v in d['presets'].items():
         f = lambda k: f"{v[k]:.3f}" if v.get(k) is not None else '-'
-        r = v.get('ratio_per_round')              # mean ± 95 % half-width of the per-round ratios (benchmarks/step_time.py)
-        paired = f"{_pm(r)} ({r['n']} round{'s' if r['n'] != 1 else ''})" if r and r.get('mean') is not None else '-'
-        t.append([name, f('median_s'), f('median_depth_step_s'), f('median_pose_step_s'), f('relative_to_baseline'), paired])
+        t.append([name, f('median_s'), f('median_depth_step_s'), f('median_pose_step_s'), f('relative_to_baseline'),
+                  per_round_text(v.get('ratio_per_round'))])
     return head, t
 
 def _html_table(rows: list) -> str:
