@@ -186,18 +186,17 @@ def read_checkpoint(path) -> dict:
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint not found: '{path}'. Pass a file written by depthpose_nb training: "
                                 "RUN/checkpoints/last.pt (resumable state) or RUN/checkpoints/epoch_NN.pt (weights)")
+    unreadable = lambda why: ValueError(f"cannot read checkpoint {path}: {why} or not a depthpose_nb checkpoint: pass "
+                                        "RUN/checkpoints/last.pt or epoch_NN.pt written by depthpose_nb training; to start "
+                                        "a run afresh, delete it or use another out_dir")
     if not zipfile.is_zipfile(path):                   # torch.save writes a zip archive; torch.load's own text misleads here
-        raise ValueError(f"cannot read checkpoint {path}: not a zip archive, the format torch.save writes: the file is "
-                         "truncated (a copy or download that stopped early) or not a depthpose_nb checkpoint. Pass "
-                         "RUN/checkpoints/last.pt or epoch_NN.pt written by depthpose_nb training; to start a run afresh, "
-                         "delete it or use another out_dir")
+        raise unreadable("not a zip archive, the format torch.save writes: the file is truncated (a copy or download that "
+                         "stopped early)")
     try: state = torch.load(path, map_location='cpu', weights_only=True)
     except Exception as e:
         if isinstance(e, pickle.UnpicklingError):           # a zip of objects whose unpickling can run code
             raise ValueError(needs_pickle_message(path, e)) from None
-        raise ValueError(f"cannot read checkpoint {path}: torch.load failed ({type(e).__name__}: {str(e)[:160]}). It is corrupt "
-                         "or not a depthpose_nb checkpoint: pass RUN/checkpoints/last.pt or epoch_NN.pt written by "
-                         "depthpose_nb training; to start a run afresh, delete it or use another out_dir") from None
+        raise unreadable(f"torch.load failed ({type(e).__name__}: {str(e)[:160]}). It is corrupt") from None
     check_checkpoint_format(state, path)
     missing = [k for k in ('depth_net', 'pose_net', 'architecture') if k not in state]
     if missing: raise ValueError(f"checkpoint {path} lacks {missing}; it is incomplete: use another checkpoint of the run")
