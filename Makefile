@@ -2,6 +2,8 @@
 #   make train   - the main job (papermill nbs/train.ipynb) on the embedded synthetic benchmark; RUN=DIR, ABLATION=, ARGS=
 #   make report  - the seeded ablation study (papermill nbs/study.ipynb) and its HTML report; SMOKE=1, STUDY=DIR
 #   make docs    - execute every notebook and render an offline static site into _docs/ (local MathJax via npm)
+#   make gpu-wheels - download the wheels that benchmarks/gpu_check.sh installs on an offline CUDA machine (WHEELS=DIR,
+#                  PYVER= its Python: 3.12)
 #   make test    - nbdev_test on every notebook (one pytest case each) + the pytest suite, one single-threaded pytest
 #                  worker per core (pytest-xdist; two 2-thread workers on 2 cores would contend for them)
 VENV ?= .venv
@@ -33,7 +35,15 @@ docs: setup
 	$(VENV)/bin/python docs/build_site.py --out _docs
 	@echo "site: _docs/index.html"
 
+WHEELS ?= .whl
+PYVER ?= 3.12
+gpu-wheels:
+	python3 -m pip download -q --no-deps --only-binary=:all: --python-version $(PYVER) --implementation cp \
+	  $(foreach v,1 2014 _2_5 _2_17 _2_26 _2_27 _2_28 _2_34,--platform manylinux$(v)_x86_64) \
+	  -d $(WHEELS) -r benchmarks/gpu_wheels.txt
+	@echo "wheels: $(WHEELS) (bash benchmarks/gpu_check.sh with WHEELS=$(WHEELS))"
+
 test: setup
 	OMP_NUM_THREADS=1 $(VENV)/bin/pytest tests -q -rA --durations=0 -n auto --dist worksteal
 
-.PHONY: setup train report docs test
+.PHONY: setup train report docs test gpu-wheels

@@ -1,20 +1,44 @@
 #!/usr/bin/env bash
-# GPU check, one call on a CUDA machine (about 6-10 minutes; with 2+ GPUs part 5 adds up to 4), from the repository root:
+# GPU check, one call on a CUDA machine (about 6-10 minutes; with 2+ GPUs part 6 adds up to 4), from the repository root:
 #
-#     bash benchmarks/gpu_check.sh [OUT_DIR]          # default runs/gpu_check; PY=python to use another interpreter
+#     bash benchmarks/gpu_check.sh [OUT_DIR]          # default runs/gpu_check
 #
-# 1. the notebook cells flagged `#| cuda` (nbdev_test --flags cuda) of every notebook that has them;
-# 2. benchmarks/step_time.py for baseline and full at 640x192, batch 4, in fp32 and in bf16 (ratios: full / baseline);
-# 3. step_time.py in fp32 for baseline and full, eager and with compile=inductor (one call each, the compiled after the
+# 1. render the default synthetic benchmark (data/synthetic, which step_time.py reads) with one worker per core;
+# 2. the notebook cells flagged `#| cuda` (nbdev_test --flags cuda) of every notebook that has them;
+# 3. benchmarks/step_time.py for baseline and full at 640x192, batch 4, in fp32 and in bf16 (ratios: full / baseline);
+# 4. step_time.py in fp32 for baseline and full, eager and with compile=inductor (one call each, the compiled after the
 #    eager; 4 warm-up steps: the compiling ones);
-# 4. a smoke training run of nbs/train.ipynb on the GPU (papermill, -p device cuda);
-# 5. with 2 or more GPUs: the same smoke run in 2 processes (depthpose-train -p nproc 2: torchrun, DDP, NCCL).
+# 5. a smoke training run of nbs/train.ipynb on the GPU (papermill, -p device cuda);
+# 6. with 2 or more GPUs: the same smoke run in 2 processes (depthpose-train -p nproc 2: torchrun, DDP, NCCL).
 # Everything lands in OUT_DIR/gpu_check.json (each part: ok, seconds, and its numbers or the tail of its output);
 # a part that fails does not stop the others.
+#
+# Environment: PY, the interpreter (default .venv/bin/python, else python3). WHEELS=DIR, for a machine without network
+# whose Python already has torch and the scientific stack (numpy, scipy, matplotlib, opencv, scikit-image, tqdm,
+# tensorboard) but not the rest: the wheels of benchmarks/gpu_wheels.txt in DIR (`make gpu-wheels` downloads them on a
+# machine with network, for Python 3.12: PYVER=) and this package are installed into OUT_DIR/site, which goes first on
+# PYTHONPATH. DEVICE=cpu rehearses every part on a machine without a GPU (its numbers say nothing about a GPU), and
+# STEP_ARGS, step_time.py arguments that override the parts' own (e.g. "--height 64 --width 192"), makes it quick.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-OUT=${1:-runs/gpu_check}; PY=${PY:-.venv/bin/python}; BIN=$(dirname "$PY")
+OUT=${1:-runs/gpu_check}; DEVICE=${DEVICE:-cuda}; STEP_ARGS=${STEP_ARGS:-}
+if [ -z "${PY:-}" ]; then if [ -x .venv/bin/python ]; then PY=.venv/bin/python; else PY=python3; fi; fi
+BIN=$(dirname "$(command -v "$PY")")
 mkdir -p "$OUT"
+if [ -n "${WHEELS:-}" ]; then
+  if ! compgen -G "$WHEELS/*.whl" > /dev/null; then
+    echo "gpu_check: no wheels in WHEELS=$WHEELS; \`make gpu-wheels WHEELS=$WHEELS\` downloads them (PYVER= the Python of this machine)" >&2
+    exit 1
+  fi
+  SITE="$(cd "$OUT" && pwd)/site"
+  # one pip call for the wheels and this package: a second `--target --upgrade` call would replace SITE/bin
+  if ! "$PY" -m pip install --no-index --no-deps --no-build-isolation --no-compile --no-cache-dir --upgrade \
+         --target "$SITE" "$WHEELS"/*.whl . > "$OUT/wheels.log" 2>&1; then
+    tail -20 "$OUT/wheels.log" >&2
+    echo "gpu_check: installing $WHEELS/*.whl and this package into $SITE failed (whole log: $OUT/wheels.log)" >&2; exit 1
+  fi
+  export PYTHONPATH="$SITE${PYTHONPATH:+:$PYTHONPATH}"; BIN="$SITE/bin"
+fi
 part() {   # part NAME TIMEOUT_S COMMAND...: run it, record ok / seconds / log
   local name=$1 limit=$2; shift 2
   local t0=$(date +%s)
@@ -22,20 +46,22 @@ part() {   # part NAME TIMEOUT_S COMMAND...: run it, record ok / seconds / log
   echo "{\"rc\": $rc, \"seconds\": $(( $(date +%s) - t0 ))}" > "$OUT/$name.status.json"
 }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > "$OUT/gpu.txt" 2>&1
+part render 300 "$PY" -c "import os; from depthpose_nb import config, training, synthetic; c = config.TrainConfig()
+synthetic.render_benchmark(config.data_root(c), seed=0, progress=False, workers=os.cpu_count(), **training.benchmark_settings(c))"
 for nb in $(grep -l '#| cuda' nbs/*.ipynb); do
   part "cuda_cells_$(basename "$nb" .ipynb)" 180 "$BIN/nbdev_test" --flags cuda --path "$nb"
 done
 for prec in fp32 bf16; do
-  part "step_time_$prec" 150 "$PY" benchmarks/step_time.py --device cuda --height 192 --width 640 --batch-size 4 \
-       --steps 6 --warmup 2 --presets baseline full --precision "$prec" --out "$OUT/step_time_$prec.json"
+  part "step_time_$prec" 150 "$PY" benchmarks/step_time.py --device "$DEVICE" --height 192 --width 640 --batch-size 4 \
+       --steps 6 --warmup 2 --presets baseline full --precision "$prec" --out "$OUT/step_time_$prec.json" $STEP_ARGS
 done
-part step_time_compile 240 "$PY" benchmarks/step_time.py --device cuda --height 192 --width 640 --batch-size 4 \
+part step_time_compile 240 "$PY" benchmarks/step_time.py --device "$DEVICE" --height 192 --width 640 --batch-size 4 \
      --steps 6 --round-steps 6 --warmup 4 --presets baseline full baseline:compile=inductor full:compile=inductor \
-     --out "$OUT/step_time_compile.json"
-part smoke_train 150 "$BIN/papermill" nbs/train.ipynb "$OUT/smoke_train.ipynb" -p smoke True -p device cuda \
+     --out "$OUT/step_time_compile.json" $STEP_ARGS
+part smoke_train 150 "$BIN/papermill" nbs/train.ipynb "$OUT/smoke_train.ipynb" -p smoke True -p device "$DEVICE" \
      -p out_dir "$OUT/smoke_run" -p data_path "$OUT/data/synthetic"
 if [ "$(nvidia-smi -L 2>/dev/null | wc -l)" -ge 2 ]; then
-  part ddp_smoke_train 240 "$BIN/depthpose-train" -p smoke True -p device cuda -p nproc 2 \
+  part ddp_smoke_train 240 "$BIN/depthpose-train" -p smoke True -p device "$DEVICE" -p nproc 2 \
        -p out_dir "$OUT/ddp_smoke_run" -p data_path "$OUT/data/synthetic"
 fi
 "$PY" - "$OUT" <<'PY'
