@@ -6,9 +6,9 @@
 # 1. render the default synthetic benchmark (data/synthetic, which step_time.py reads) with one worker per core;
 # 2. the notebook cells flagged `#| cuda` (nbdev_test --flags cuda) of every notebook that has them;
 # 3. benchmarks/step_time.py for baseline and full at 640x192, batch 4, in fp32 and in bf16 (ratios: full / baseline);
-# 4. step_time.py in fp32 for baseline and full, eager and with compile=inductor (one call each, the compiled after the
-#    eager; 4 warm-up steps: the compiling ones);
-# 5. a smoke training run of nbs/train.ipynb on the GPU (papermill, -p device cuda);
+# 4. a smoke training run of nbs/train.ipynb on the GPU (papermill, -p device cuda);
+# 5. step_time.py in fp32 for baseline and full, eager and with compile=inductor (one call each, the compiled after the
+#    eager; 4 warm-up steps: the compiling ones), last of the one-GPU parts: it may take its whole 240 s;
 # 6. with 2 or more GPUs: the same smoke run in 2 processes (depthpose-train -p nproc 2: torchrun, DDP, NCCL).
 # Everything lands in OUT_DIR/gpu_check.json (each part: ok, seconds, and its numbers or the tail of its output);
 # a part that fails does not stop the others.
@@ -19,9 +19,11 @@
 # machine with network, for Python 3.12: PYVER=) and this package are installed into OUT_DIR/site, which goes first on
 # PYTHONPATH. DEVICE=cpu rehearses every part on a machine without a GPU (its numbers say nothing about a GPU), and
 # STEP_ARGS, step_time.py arguments that override the parts' own (e.g. "--height 64 --width 192"), makes it quick.
+# DEADLINE_S=N: the whole check ends within about N s (from its start, the install included; the parts' own limits add
+# up to more): a part gets at most the time left, one with under 15 s left is skipped (rc -1), and the JSON is written.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-OUT=${1:-runs/gpu_check}; DEVICE=${DEVICE:-cuda}; STEP_ARGS=${STEP_ARGS:-}
+T0=$(date +%s); OUT=${1:-runs/gpu_check}; DEVICE=${DEVICE:-cuda}; STEP_ARGS=${STEP_ARGS:-}; DEADLINE_S=${DEADLINE_S:-0}
 if [ -z "${PY:-}" ]; then if [ -x .venv/bin/python ]; then PY=.venv/bin/python; else PY=python3; fi; fi
 BIN=$(dirname "$(command -v "$PY")")
 mkdir -p "$OUT"
@@ -42,6 +44,14 @@ fi
 part() {   # part NAME TIMEOUT_S COMMAND...: run it, record ok / seconds / log
   local name=$1 limit=$2; shift 2
   local t0=$(date +%s)
+  if [ "$DEADLINE_S" -gt 0 ]; then                # the parts share DEADLINE_S: a part gets at most what is left
+    local left=$(( DEADLINE_S - (t0 - T0) ))
+    if [ "$left" -lt 15 ]; then
+      echo "skipped: DEADLINE_S=$DEADLINE_S s reached" > "$OUT/$name.log"; echo '{"rc": -1, "seconds": 0}' > "$OUT/$name.status.json"
+      return
+    fi
+    [ "$left" -lt "$limit" ] && limit=$left
+  fi
   timeout "$limit" "$@" > "$OUT/$name.log" 2>&1; local rc=$?
   echo "{\"rc\": $rc, \"seconds\": $(( $(date +%s) - t0 ))}" > "$OUT/$name.status.json"
 }
@@ -55,11 +65,11 @@ for prec in fp32 bf16; do
   part "step_time_$prec" 150 "$PY" benchmarks/step_time.py --device "$DEVICE" --height 192 --width 640 --batch-size 4 \
        --steps 6 --warmup 2 --presets baseline full --precision "$prec" --out "$OUT/step_time_$prec.json" $STEP_ARGS
 done
+part smoke_train 150 "$BIN/papermill" nbs/train.ipynb "$OUT/smoke_train.ipynb" -p smoke True -p device "$DEVICE" \
+     -p out_dir "$OUT/smoke_run" -p data_path "$OUT/data/synthetic"
 part step_time_compile 240 "$PY" benchmarks/step_time.py --device "$DEVICE" --height 192 --width 640 --batch-size 4 \
      --steps 6 --round-steps 6 --warmup 4 --presets baseline full baseline:compile=inductor full:compile=inductor \
      --out "$OUT/step_time_compile.json" $STEP_ARGS
-part smoke_train 150 "$BIN/papermill" nbs/train.ipynb "$OUT/smoke_train.ipynb" -p smoke True -p device "$DEVICE" \
-     -p out_dir "$OUT/smoke_run" -p data_path "$OUT/data/synthetic"
 if [ "$(nvidia-smi -L 2>/dev/null | wc -l)" -ge 2 ]; then
   part ddp_smoke_train 240 "$BIN/depthpose-train" -p smoke True -p device "$DEVICE" -p nproc 2 \
        -p out_dir "$OUT/ddp_smoke_run" -p data_path "$OUT/data/synthetic"

@@ -1,5 +1,6 @@
-"""benchmarks/gpu_check.sh: its offline wheel list pins what settings.ini pins, and a bad WHEELS folder stops it at once."""
-import configparser, os, re, subprocess
+"""benchmarks/gpu_check.sh: its offline wheel list pins what settings.ini pins, a bad WHEELS folder stops it at once, and
+a spent DEADLINE_S skips the parts but still writes the JSON."""
+import configparser, json, os, re, subprocess
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,3 +46,15 @@ def test_missing_wheels_stop_before_any_part(tmp_path):
     assert r.returncode == 1
     assert 'no wheels in WHEELS=' in r.stderr and 'make gpu-wheels' in r.stderr, r.stderr
     assert list(out.iterdir()) == []                           # no part ran
+
+def test_a_spent_deadline_skips_every_part_and_still_writes_the_json(tmp_path):
+    out = tmp_path / 'check'
+    r = subprocess.run(['bash', str(SCRIPT), str(out)], capture_output=True, text=True, timeout=60,
+                       env=dict(os.environ, DEADLINE_S='1', DEVICE='cpu'))
+    assert r.returncode == 0, r.stderr
+    res = json.loads((out / 'gpu_check.json').read_text())
+    parts = res['parts']
+    assert {'render', 'cuda_cells_08_icp', 'step_time_fp32', 'step_time_bf16', 'smoke_train', 'step_time_compile'} <= set(parts)
+    for name, rec in parts.items():
+        assert (rec['ok'], rec['rc']) == (False, -1) and rec['log_tail'].startswith('skipped: DEADLINE_S=1'), (name, rec)
+    assert 'wrote' in r.stdout.splitlines()[-1]
