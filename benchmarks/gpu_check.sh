@@ -10,7 +10,8 @@
 # 5. step_time.py in fp32 for baseline and full, eager and with compile=inductor (one call each, the compiled after the
 #    eager; 4 warm-up steps: the compiling ones), last of the one-GPU parts: it may take its whole 240 s;
 # 6. with 2 or more GPUs: the same smoke run in 2 processes (depthpose-train -p nproc 2: torchrun, DDP, NCCL).
-# Everything lands in OUT_DIR/gpu_check.json (each part: ok, seconds, and its numbers or the tail of its output);
+# Everything lands in OUT_DIR/gpu_check.json and a table in gpu_check.md (benchmarks/gpu_check_summary.py: each part's
+# ok, seconds, and its numbers or the tail of its output; GIT_COMMIT= names the commit where the tree has no .git);
 # a part that fails does not stop the others.
 #
 # Environment: PY, the interpreter (default .venv/bin/python, else python3). WHEELS=DIR, for a machine without network
@@ -55,7 +56,8 @@ part() {   # part NAME TIMEOUT_S COMMAND...: run it, record ok / seconds / log
   timeout "$limit" "$@" > "$OUT/$name.log" 2>&1; local rc=$?
   echo "{\"rc\": $rc, \"seconds\": $(( $(date +%s) - t0 ))}" > "$OUT/$name.status.json"
 }
-nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > "$OUT/gpu.txt" 2>&1
+nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > "$OUT/gpu.txt" 2> /dev/null ||
+  echo "none: nvidia-smi is missing or failed" > "$OUT/gpu.txt"
 part render 300 "$PY" -c "import os; from depthpose_nb import config, training, synthetic; c = config.TrainConfig()
 synthetic.render_benchmark(config.data_root(c), seed=0, progress=False, workers=os.cpu_count(), **training.benchmark_settings(c))"
 for nb in $(grep -l '#| cuda' nbs/*.ipynb); do
@@ -74,26 +76,9 @@ if [ "$(nvidia-smi -L 2>/dev/null | wc -l)" -ge 2 ]; then
   part ddp_smoke_train 240 "$BIN/depthpose-train" -p smoke True -p device "$DEVICE" -p nproc 2 \
        -p out_dir "$OUT/ddp_smoke_run" -p data_path "$OUT/data/synthetic"
 fi
-"$PY" - "$OUT" <<'PY'
-import json, sys
-from pathlib import Path
-out = Path(sys.argv[1]); res = dict(gpu=(out / 'gpu.txt').read_text().strip(), parts={})
-for st in sorted(out.glob('*.status.json')):
-    name = st.name[:-len('.status.json')]; s = json.loads(st.read_text())
-    rec = dict(ok=s['rc'] == 0, rc=s['rc'], seconds=s['seconds'], log_tail=(out / f'{name}.log').read_text()[-1500:])
-    num = out / f'{name}.json'
-    if num.exists():
-        t = json.loads(num.read_text()); p = t.get('presets', {})
-        rec['median_s'] = {k: v['median_s'] for k, v in p.items()}
-        if 'baseline' in p and 'full' in p: rec['full_over_baseline'] = p['full']['median_s'] / p['baseline']['median_s']
-        rec['compiled_over_eager'] = {k: p[f'{k}:compile=inductor']['median_s'] / v['median_s'] for k, v in p.items()
-                                      if f'{k}:compile=inductor' in p}
-    if name in ('smoke_train', 'ddp_smoke_train'):
-        run = out / ('smoke_run' if name == 'smoke_train' else 'ddp_smoke_run')
-        if (run / 'metrics.json').exists(): rec['final_mean'] = json.loads((run / 'metrics.json').read_text())['final']['mean']
-        if (run / 'config.json').exists(): rec['processes'] = json.loads((run / 'config.json').read_text()).get('processes')
-    res['parts'][name] = rec
-(out / 'gpu_check.json').write_text(json.dumps(res, indent=1))
-print(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != 'log_tail'} for k, v in res['parts'].items()}, indent=1))
-print(f"wrote {out / 'gpu_check.json'}")
-PY
+SET=""          # the command as run, for the summary's header
+[ -n "${WHEELS:-}" ] && SET+="WHEELS=$WHEELS "
+[ "$DEVICE" != cuda ] && SET+="DEVICE=$DEVICE "
+[ "$DEADLINE_S" -gt 0 ] && SET+="DEADLINE_S=$DEADLINE_S "
+[ -n "$STEP_ARGS" ] && SET+="STEP_ARGS='$STEP_ARGS' "
+"$PY" benchmarks/gpu_check_summary.py "$OUT" --command "${SET}bash benchmarks/gpu_check.sh $OUT" ${GIT_COMMIT:+--commit "$GIT_COMMIT"}
