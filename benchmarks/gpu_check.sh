@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# GPU check, one call on a CUDA machine (about 6-10 minutes; with 2+ GPUs part 6 adds up to 4), from the repository root:
+# GPU check, one call on a CUDA machine, from the repository root:
 #
-#     bash benchmarks/gpu_check.sh [OUT_DIR]          # default runs/gpu_check
+#     DEADLINE_S=480 bash benchmarks/gpu_check.sh [OUT_DIR]          # default runs/gpu_check; about 8 minutes at most
 #
+# (the parts' own time limits add up to 19.5 minutes, 23.5 with 2+ GPUs; DEADLINE_S, below, caps the whole)
 # 1. render the default synthetic benchmark (data/synthetic, which step_time.py reads) with one worker per core;
 # 2. the notebook cells flagged `#| cuda` (nbdev_test --flags cuda) of every notebook that has them;
 # 3. benchmarks/step_time.py for baseline and full at 640x192, batch 4, in fp32 and in bf16 (ratios: full / baseline);
@@ -18,8 +19,9 @@
 # whose Python already has torch and the scientific stack (numpy, scipy, matplotlib, opencv, scikit-image, tqdm,
 # tensorboard) but not the rest: the wheels of benchmarks/gpu_wheels.txt in DIR (`make gpu-wheels` downloads them on a
 # machine with network, for Python 3.12: PYVER=) and this package are installed into OUT_DIR/site, which goes first on
-# PYTHONPATH. DEVICE=cpu rehearses every part on a machine without a GPU (its numbers say nothing about a GPU), and
-# STEP_ARGS, step_time.py arguments that override the parts' own (e.g. "--height 64 --width 192"), makes it quick.
+# PYTHONPATH. DEVICE=cpu rehearses every part on a machine without a GPU (the `#| cuda` cells then fail; its numbers
+# say nothing about a GPU), and STEP_ARGS, step_time.py arguments that override the parts' own (e.g. "--height 64
+# --width 192"), makes it quick.
 # DEADLINE_S=N: the whole check ends within about N s (from its start, the install included; the parts' own limits add
 # up to more): a part gets at most the time left, one with under 15 s left is skipped (rc -1), and the JSON is written.
 set -uo pipefail
