@@ -60,8 +60,7 @@ part() {   # part NAME TIMEOUT_S COMMAND...: run it, record ok / seconds / log
 }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > "$OUT/gpu.txt" 2> /dev/null ||
   echo "none: nvidia-smi is missing or failed" > "$OUT/gpu.txt"
-part render 300 "$PY" -c "import os; from depthpose_nb import config, training, synthetic; c = config.TrainConfig()
-synthetic.render_benchmark(config.data_root(c), seed=0, progress=False, workers=os.cpu_count(), **training.benchmark_settings(c))"
+part render 300 "$PY" data_scripts/make_synthetic.py --root data/synthetic --workers "$(nproc)"   # its defaults: the default benchmark
 for nb in $(grep -l '#| cuda' nbs/*.ipynb); do
   part "cuda_cells_$(basename "$nb" .ipynb)" 180 "$BIN/nbdev_test" --flags cuda --path "$nb"
 done
