@@ -27,8 +27,8 @@ def part_record(out: Path, name: str) -> dict:
         t = json.loads(num.read_text()); p = t.get('presets', {})
         rec['machine'] = t.get('machine')
         rec['median_s'] = {k: v['median_s'] for k, v in p.items()}
-        if 'baseline' in p and 'full' in p:
-            rec['full_over_baseline'] = p['full']['median_s'] / p['baseline']['median_s']
+        if 'baseline' in p and 'full' in p:                 # step_time.py's own ratios of full to baseline
+            rec['full_over_baseline'] = p['full']['relative_to_baseline']
             rec['full_over_baseline_per_round'] = p['full'].get('ratio_per_round')
         compiled = {k: p[f'{k}:compile=inductor']['median_s'] / v['median_s'] for k, v in p.items()
                     if f'{k}:compile=inductor' in p}
