@@ -14,8 +14,11 @@ def pins(lines) -> dict:
         if m: out[re.sub(r'[-_.]+', '-', m.group(1)).lower()] = m.group(2)
     return out
 
-def wheel_pins() -> dict:
-    return pins(l for l in (ROOT / 'benchmarks' / 'gpu_wheels.txt').read_text().splitlines() if not l.startswith('#'))
+def wheel_lines() -> list:
+    "The requirement lines of benchmarks/gpu_wheels.txt (no comments, no blank lines)."
+    return [l for l in (ROOT / 'benchmarks' / 'gpu_wheels.txt').read_text().splitlines() if l.strip() and not l.startswith('#')]
+
+def wheel_pins() -> dict: return pins(wheel_lines())
 
 def settings_pins() -> dict:
     cfg = configparser.ConfigParser(); cfg.read(ROOT / 'settings.ini')
@@ -32,9 +35,7 @@ def test_wheels_pin_the_versions_settings_ini_pins():
     assert not differ, f'settings.ini vs benchmarks/gpu_wheels.txt (settings, wheels): {differ}; update the wheel list'
 
 def test_wheel_list_is_one_version_each():
-    names = [l.split('==')[0].lower().replace('_', '-') for l in (ROOT / 'benchmarks' / 'gpu_wheels.txt').read_text().splitlines()
-             if l.strip() and not l.startswith('#')]
-    assert len(names) == len(set(names)) and len(names) == len(wheel_pins())   # every line pinned, no name twice
+    assert len(wheel_lines()) == len(wheel_pins())    # every line pinned, no name twice (the dict keeps one per name)
 
 def test_script_parses():
     subprocess.run(['bash', '-n', str(SCRIPT)], check=True)
