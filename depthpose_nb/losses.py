@@ -12,8 +12,8 @@ from .config import Ablation, TrainConfig, get_ablation
 
 # %% auto #0
 __all__ = ['SPEC_SETTINGS', 'AUTOCAST_DTYPES', 'DEPTH_TERMS', 'POSE_TERMS', 'objective_terms', 'LossSpec', 'loss_spec',
-           'pose_from_net', 'predict_poses', 'motion_depth_stats', 'depth_pyramid', 'reprojection', 'DivergenceError',
-           'check_finite', 'compute_terms', 'objective_names', 'combine']
+           'pose_from_net', 'predict_poses', 'motion_depth_stats', 'depth_pyramid', 'network_input', 'reprojection',
+           'DivergenceError', 'check_finite', 'compute_terms', 'objective_names', 'combine']
 
 # %% ../nbs/12_losses.ipynb #1bdc8015
 def objective_terms(ab: Ablation, which: str) -> Ablation:
@@ -120,6 +120,15 @@ class _Autocast:
             out = self.net(*a, **k)
         return [o.float() for o in out] if isinstance(out, (list, tuple)) else out.float()
 
+# %% ../nbs/12_losses.ipynb #2e08fd00
+def network_input(x: torch.Tensor) -> torch.Tensor:
+    """Helper: the images `x (N,3,H,W)` as a network input: contiguous, with the batch dimension N marked dynamic for
+    torch.compile, so that the depth network's B targets and B*S sources share one traced graph per grad mode. The same
+    values as `x`."""
+    x = x.contiguous()
+    torch._dynamo.maybe_mark_dynamic(x, 0)
+    return x
+
 # %% ../nbs/12_losses.ipynb #caec9279
 def reprojection(depth, Ts, K, inv_K, eps: float = 1e-6) -> dict:
     """Eq. (1)-(2) for every source: `depth (B,1,H,W)` (m) of the target, `Ts (B,S,4,4)` T_{t->s}, `K, inv_K (B,3,3)` in
@@ -172,7 +181,7 @@ def compute_terms(batch: dict, depth_net, pose_net, spec: LossSpec, generator=No
     target, sources = imgs[:, 0], imgs[:, 1:]
     amp = AUTOCAST_DTYPES[spec.precision]
     depth_net, pose_net = _Autocast(depth_net, amp, imgs.device.type), _Autocast(pose_net, amp, imgs.device.type)
-    disps = depth_net(imgs_aug[:, 0])[:spec.num_scales]
+    disps = depth_net(network_input(imgs_aug[:, 0]))[:spec.num_scales]
     Ts = predict_poses(pose_net, imgs_aug, spec.frame_ids)                    # (B,S,4,4) T_{t->s}
     depths = depth_pyramid(disps, H, W, spec.min_depth, spec.max_depth)
     rep = reprojection(depths[0], Ts, K, inv_K)                              # Eq. (1)-(2) at scale 0, read below three times
@@ -202,7 +211,7 @@ def compute_terms(batch: dict, depth_net, pose_net, spec: LossSpec, generator=No
     if spec.needs_source_depth:
         grad = spec.source_depth_grad and spec.l3d is not None and torch.is_grad_enabled()   # ICP only sees detached depth
         with torch.enable_grad() if grad else torch.no_grad():
-            d_src = depth_net(flat(imgs_aug[:, 1:]))[0]
+            d_src = depth_net(network_input(flat(imgs_aug[:, 1:])))[0]
             depth_s = photometric.disp_to_depth(d_src, spec.min_depth, spec.max_depth)[1].reshape(B, S, 1, H, W)
     if spec.l3d is not None:
         terms['l3d'] = consistency3d.structural_consistency_loss(depth_t, depth_s, Ts, K, inv_K, form=spec.l3d,
