@@ -1,6 +1,7 @@
 # Two entry points, each installs what it needs (see README):
 #   make train   - the main job (papermill nbs/train.ipynb) on the embedded synthetic benchmark; RUN=DIR, ABLATION=, ARGS=
-#   make report  - the seeded ablation study (papermill nbs/study.ipynb) and its HTML report; SMOKE=1, STUDY=DIR
+#   make report  - the study's report (results/report/) rendered from the committed ledger alone (results/): trains nothing
+#   make study   - train the plan's next missing cells (ARM=primary RUNS=2; SMOKE=1: a one-cell smoke plan in a temp ledger), then the report
 #   make docs    - execute every notebook and render an offline static site into _docs/ (local MathJax via npm)
 #   make gpu-wheels - download the wheels that benchmarks/gpu_check.sh installs on an offline CUDA machine (WHEELS=DIR,
 #                  PYVER= its Python: 3.12)
@@ -24,12 +25,15 @@ train: setup
 	mkdir -p $(RUN)
 	$(VENV)/bin/papermill --log-output nbs/train.ipynb $(RUN)/train.ipynb -p ablation $(ABLATION) -p out_dir $(RUN) $(ARGS)
 
-STUDY ?= runs/study
+ARM ?=
+RUNS ?= 1
 SMOKE ?= 0
 report: setup
-	mkdir -p $(STUDY)
-	$(VENV)/bin/papermill --log-output nbs/study.ipynb $(STUDY)/study.ipynb -p study_dir $(STUDY) $(if $(filter 1,$(SMOKE)),-p smoke True,)
-	@echo "report: $(STUDY)/report.html"
+	$(VENV)/bin/depthpose-study report
+
+study: setup
+	mkdir -p runs
+	$(VENV)/bin/papermill --log-output nbs/study.ipynb runs/study.ipynb -p arm "$(ARM)" -p max_runs $(RUNS) $(if $(filter 1,$(SMOKE)),-p smoke True,)
 
 docs: setup
 	$(VENV)/bin/python docs/build_site.py --out _docs
@@ -46,4 +50,4 @@ gpu-wheels:
 test: setup
 	OMP_NUM_THREADS=1 $(VENV)/bin/pytest tests -q -rA --durations=0 -n auto --dist worksteal
 
-.PHONY: setup train report docs test gpu-wheels
+.PHONY: setup train report study docs test gpu-wheels

@@ -303,8 +303,11 @@ def atomic_write(path, data):
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f'{path.name}.tmp{os.getpid()}')
-    with open(tmp, 'wb') as f: f.write(data)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, 'wb') as f: f.write(data)
+        os.replace(tmp, path)
+    except BaseException:                     # a full disk, a kill: no temporary file left beside `path`
+        tmp.unlink(missing_ok=True); raise
 
 def free_bytes(path) -> int:
     "Helper: free bytes on the file system that holds `path`, or would hold it (its first existing parent)."

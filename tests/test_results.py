@@ -1,0 +1,36 @@
+"""The committed ledger (results/): every record readable and sealed, the committed report what the ledger renders now,
+the README's status line the report's primary number."""
+import json, re
+import pytest
+from depthpose_nb import ledger, numerics, study_report
+
+ROOT = ledger.Path(ledger.__file__).resolve().parents[1]
+RESULTS = ROOT / 'results'
+
+
+def test_every_record_reads_and_fills_a_cell_of_the_plan():
+    plan, recs = ledger.read_plan(RESULTS / 'plan.json'), ledger.read_ledger(RESULTS)   # read_record checks each digest
+    assert recs, 'the ledger is empty'
+    ids = {ledger.cell_id(c) for c in ledger.plan_cells(plan)} | {ledger.cell_id(plan['warm_start'])}
+    assert all(ledger.cell_id(r['cell']) in ids for r in recs), 'a record of a cell the plan does not have'
+    fps = json.loads((RESULTS / 'imports' / 'takeoff_fingerprints.json').read_text())['commits']
+    assert all(fps[r['imported']['commit']] == r['fingerprint'] == plan['fingerprint'] for r in recs if r.get('imported'))
+
+
+def test_committed_report_is_what_the_ledger_renders(tmp_path):
+    code = numerics.fingerprint()
+    study_report.render_report(RESULTS, tmp_path, code)
+    now, committed = (json.loads((d / 'report.json').read_text()) for d in (tmp_path, RESULTS / 'report'))
+    assert committed == now, 'results/report/ is older than the ledger or the code: run `make report` and commit it'
+    assert committed['stale'] == (code != committed['fingerprint'])
+    assert (tmp_path / 'report.md').read_text() == (RESULTS / 'report' / 'report.md').read_text()
+
+
+def test_readme_status_quotes_the_primary_answer():
+    rep = json.loads((RESULTS / 'report' / 'report.json').read_text())
+    c = next(c for c in rep['arms'][0]['comparisons'] if c['key'] == 'abs_rel')
+    t = c['test']
+    want = f"**{t['mean']:+.3f} (95 % CI {t['lo']:+.3f} to {t['hi']:+.3f}), n = {c['n']} of {c['planned']} planned pairs**"
+    readme = (ROOT / 'README.md').read_text()
+    assert want in readme, f'the README status line should read {want}'
+    assert ('an interim estimate' in readme) == (c['n'] < c['planned'])
