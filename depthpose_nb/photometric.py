@@ -29,8 +29,11 @@ def _check_image_pair(x, y, names=('x', 'y')):
                          "convert with .float() / 255.")
 
 def _box3(x):
-    "helper: 3x3 box (mean) filter of (N,C,H,W) with one pixel of reflection padding; keeps (H, W)."
-    return F.avg_pool2d(F.pad(x, (1, 1, 1, 1), mode='reflect'), kernel_size=3, stride=1)
+    """helper: 3x3 box (mean) filter of (N,C,H,W) with one pixel of reflection padding; keeps (H, W). A depthwise
+    convolution with weights 1/9: the same mean of the nine neighbours as `avg_pool2d`, to float rounding, and faster
+    forward and backward on a CPU (see below)."""
+    w = torch.full((x.shape[1], 1, 3, 3), 1 / 9, dtype=x.dtype, device=x.device)
+    return F.conv2d(F.pad(x, (1, 1, 1, 1), mode='reflect'), w, groups=x.shape[1])
 
 # %% ../nbs/02_photometric.ipynb #51457a4b
 def ssim(x, y, c1=0.01**2, c2=0.03**2):
