@@ -192,6 +192,12 @@ def read_checkpoint(path) -> dict:
     if not zipfile.is_zipfile(path):                   # torch.save writes a zip archive; torch.load's own text misleads here
         raise unreadable("not a zip archive, the format torch.save writes: the file is truncated (a copy or download that "
                          "stopped early)")
+    try:
+        with zipfile.ZipFile(path) as z: bad = z.testzip()        # every member against the CRC-32 the zip stores
+    except (zipfile.BadZipFile, OSError, EOFError) as e: bad = f'the archive ({e})'
+    if bad is not None:
+        raise ValueError(f"checkpoint {path} is damaged: {bad} fails its CRC-32 check (a bit flipped on disk or in a copy); "
+                         "it would load as another network: use another checkpoint of the run (epoch_NN.pt), or copy it again")
     try: state = torch.load(path, map_location='cpu', weights_only=True)
     except Exception as e:
         if isinstance(e, pickle.UnpicklingError):           # a zip of objects whose unpickling can run code

@@ -12,9 +12,9 @@ import torch
 from . import networks
 
 # %% auto #0
-__all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'PRECISIONS', 'LR_SCALINGS', 'COMPILE_BACKENDS', 'SMOKE',
-           'OPTIONAL_FIELDS', 'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate', 'smoke_config',
-           'data_root', 'policy_of', 'resolve_device', 'config_from_params']
+__all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'PRECISIONS', 'LR_SCALINGS', 'COMPILE_BACKENDS', 'FLOAT_RANGES',
+           'SMOKE', 'OPTIONAL_FIELDS', 'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate',
+           'smoke_config', 'data_root', 'policy_of', 'resolve_device', 'config_from_params']
 
 # %% ../nbs/10_config.ipynb #5308158f
 @dataclass(frozen=True)
@@ -153,6 +153,19 @@ def _check_type(name, value, typ):
         raise ValueError(f"parameter {name!r} must be of type {typ.__name__}, got {value!r} ({type(value).__name__})")
     return value
 
+FLOAT_RANGES = dict(             # float field: (low, high, low included, high included); every one must also be finite
+    lr=(0., math.inf, False, False), lr_gamma=(0., 1., False, True), min_depth=(0., math.inf, False, False),
+    max_depth=(0., math.inf, False, False), pose_init_gain=(0., math.inf, True, False), disp_init_depth=(0., math.inf, True, False),
+    sub_lambda=(0., math.inf, True, False), eval_max_depth=(0., math.inf, False, False), static_threshold=(0., 1., True, False),
+    dist_timeout_minutes=(0., math.inf, False, False))
+
+def _check_range(name: str, v: float, lo: float, hi: float, lo_in: bool, hi_in: bool) -> None:
+    "Helper: raise a ValueError naming `name` unless `v` is finite and within its range."
+    ok = math.isfinite(v) and (v >= lo if lo_in else v > lo) and (v <= hi if hi_in else v < hi)
+    if not ok:
+        span = f"{'[' if lo_in else '('}{lo:g}, {hi:g}{']' if hi_in else ')'}"
+        raise ValueError(f"{name} must lie in {span} (a finite number), got {v!r}")
+
 def validate(cfg: TrainConfig | dict) -> TrainConfig:
     "Helper: a checked copy of `cfg` (a `TrainConfig` or a dict of its fields); errors say what is valid."
     if isinstance(cfg, TrainConfig): cfg = asdict(cfg)
@@ -175,6 +188,7 @@ def validate(cfg: TrainConfig | dict) -> TrainConfig:
             raise ValueError(f"{name}={getattr(c, name)!r} is not valid; choose one of {', '.join(map(str, valid))}")
     if c.policy is not None and c.policy not in POLICIES:
         raise ValueError(f"policy={c.policy!r} is not valid; choose None (the ablation's own), 'joint' or 'alternate'")
+    for name, rng in FLOAT_RANGES.items(): _check_range(name, getattr(c, name), *rng)
     networks.check_image_size(c.height, c.width)
     for name in ('epochs', 'batch_size', 'num_scales', 'alternate_every', 'lr_step_epochs', 'eval_every', 'icp_subsample',
                  'log_every', 'nproc'):
@@ -183,25 +197,31 @@ def validate(cfg: TrainConfig | dict) -> TrainConfig:
                  'warmup_steps', 'automask_warmup_steps', 'seed'):
         if getattr(c, name) < 0: raise ValueError(f"{name} must be >= 0, got {getattr(c, name)}")
     if not (0 < c.min_depth < c.max_depth): raise ValueError(f"need 0 < min_depth < max_depth, got {c.min_depth}, {c.max_depth}")
-    if not c.lr > 0: raise ValueError(f"lr must be > 0, got {c.lr}")
-    if not c.dist_timeout_minutes > 0: raise ValueError(f"dist_timeout_minutes must be > 0, got {c.dist_timeout_minutes}")
     if c.compile != 'off' and not hasattr(torch.nn.Module, 'compile'):
         raise ValueError(f"compile={c.compile!r} needs torch 2.2 or newer (nn.Module.compile); this is torch {torch.__version__}: "
                          "use compile='off' or upgrade torch")
-    if not 0 <= c.static_threshold < 1: raise ValueError(f"static_threshold must lie in [0, 1), got {c.static_threshold}")
     if c.lr_warmup_steps < 0: raise ValueError(f"lr_warmup_steps must be >= 0, got {c.lr_warmup_steps}")
-    if not (c.pose_init_gain >= 0 and math.isfinite(c.pose_init_gain)):
-        raise ValueError(f"pose_init_gain must be a finite number >= 0, got {c.pose_init_gain}")
     if c.disp_init_depth and not (c.min_depth < c.disp_init_depth < c.max_depth):
         raise ValueError(f"disp_init_depth must be 0 (off) or lie strictly between min_depth {c.min_depth} and "
                          f"max_depth {c.max_depth}, got {c.disp_init_depth}")
     if c.num_scales > 4: raise ValueError(f"num_scales must be <= 4 (the decoder has 4 heads), got {c.num_scales}")
+    if not (all(isinstance(f, int) and not isinstance(f, bool) for f in c.frame_ids) and len(set(c.frame_ids)) == len(c.frame_ids)
+            and len(c.frame_ids) >= 2):
+        raise ValueError(f"frame_ids must be distinct integers, the target 0 first and at least one source (e.g. [0, -1, 1]), "
+                         f"got {list(c.frame_ids)}")
     if tuple(c.frame_ids)[:1] != (0,): raise ValueError(f"frame_ids must start with the target 0, got {c.frame_ids}")
+    for name in ('train_sequences', 'test_sequences'):
+        bad = [x for x in getattr(c, name) if not isinstance(x, str)]
+        if bad: raise ValueError(f"{name} names sequences by their folder names, as strings (e.g. ['09', '10']), got {bad}")
     if c.device not in ('auto', 'cpu') and not c.device.startswith('cuda'):
         raise ValueError(f"device must be 'auto', 'cpu' or 'cuda[:N]', got {c.device!r}")
     w = {**asdict(LossWeights()), **c.weights_loss}
     if set(w) != set(asdict(LossWeights())):
         raise ValueError(f"weights_loss keys must be among {list(asdict(LossWeights()))}, got {list(c.weights_loss)}")
+    for k, v in w.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"weights_loss[{k!r}] must be a number, got {v!r}")
+        _check_range(f'weights_loss[{k!r}]', float(v), 0., math.inf, True, False)
     c.weights_loss = {k: float(v) for k, v in w.items()}
     return c
 

@@ -4,7 +4,7 @@
 
 # %% ../nbs/13_training.ipynb #e9544552
 from __future__ import annotations
-import argparse, contextlib, json, math, os, platform, random, shlex, sys, tempfile, time, warnings
+import argparse, contextlib, json, math, os, platform, random, shlex, signal, sys, tempfile, threading, time, warnings
 from dataclasses import asdict, replace
 from pathlib import Path
 import numpy as np
@@ -26,9 +26,9 @@ __all__ = ['ODOM_TRAIN', 'RANK_SEED_STRIDE', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_D
            'TRAIN_ENTRY', 'networks_to_train', 'step_plan', 'non_finite_gradients', 'train_step', 'benchmark_settings',
            'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models',
            'effective_lr', 'resolve_precision', 'run_config_record', 'check_out_dir', 'resume_differences',
-           'check_resume', 'trim_log', 'run_lock', 'divergence_message', 'batches_per_epoch', 'compile_networks',
-           'dry_run', 'progress_interval', 'RunMonitor', 'epoch_line', 'resume_position', 'train', 'launch',
-           'parse_param', 'read_params_file', 'main']
+           'check_resume', 'check_not_a_link', 'trim_log', 'StoppedBySignal', 'InterruptedAgain', 'stop_on_signals',
+           'run_lock', 'divergence_message', 'batches_per_epoch', 'compile_networks', 'dry_run', 'progress_interval',
+           'RunMonitor', 'epoch_line', 'resume_position', 'train', 'launch', 'parse_param', 'read_params_file', 'main']
 
 # %% ../nbs/13_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -135,6 +135,14 @@ def benchmark_settings(cfg: TrainConfig) -> dict:
 
 ODOM_TRAIN = tuple(f'{i:02d}' for i in range(9))      # KITTI odometry: train 00-08, test 09-10
 
+def _named_tests(wanted, there: list, root) -> list:
+    "Helper: `wanted` test sequences, each one of `there` (the data's); a name the data lacks is an error naming both."
+    missing = [s for s in wanted if s not in there]
+    if missing:
+        raise ValueError(f"test sequence(s) {', '.join(map(str, missing))} not in {root}: the test sequences there are "
+                         f"{', '.join(there) or 'none'}; pass -p test_sequences with those names")
+    return list(wanted)
+
 def prepare_data(cfg: TrainConfig):
     """Helper: (train dataset, {test sequence: dataset}) for `cfg`. synthetic: renders the benchmark when missing;
     kitti: KITTI raw with the Eigen-Zhou split (no in-loop test set: evaluate with `depthpose-eval`);
@@ -145,7 +153,8 @@ def prepare_data(cfg: TrainConfig):
     if cfg.dataset == 'folder':                           # data_path: a folder of videos / image folders (25_folder)
         man = folder.prepare_folder(root, cfg.intrinsics, cfg.static_threshold, progress=cfg.progress)
         names = list(man['sequences'])
-        test_seqs = [s for s in cfg.test_sequences if s in names]
+        default = tuple(cfg.test_sequences) == TrainConfig.test_sequences and not set(cfg.test_sequences) & set(names)
+        test_seqs = [] if default else _named_tests(cfg.test_sequences, names, root)   # the default names KITTI's: none here
         train_seqs = list(cfg.train_sequences) or [s for s in names if s not in test_seqs]
         if not train_seqs:
             raise ValueError(f"every sequence of {root} ({', '.join(names)}) is a test sequence; leave one to train on "
@@ -179,7 +188,7 @@ def prepare_data(cfg: TrainConfig):
                                               workers=1 if cfg.smoke else min(2, os.cpu_count() or 1),
                                               **benchmark_settings(cfg))
         train_seqs = list(cfg.train_sequences) or list(manifest['train_sequences'])
-        test_seqs = [s for s in cfg.test_sequences if s in manifest['test_sequences']]
+        test_seqs = _named_tests(cfg.test_sequences, list(manifest['test_sequences']), root)
     posed = cfg.dataset != 'folder'                       # own videos have no ground-truth poses
     train = OdometrySnippets(root, train_seqs, cfg.height, cfg.width, frame_ids=cfg.frame_ids, augment=cfg.augment,
                              seed=cfg.seed, require_poses=posed)
@@ -304,7 +313,11 @@ def resume_differences(saved: dict, cfg: TrainConfig) -> list:
 def check_resume(cfg: TrainConfig, last) -> None:
     "Helper: with `cfg.resume` and a checkpoint `last`, fail unless `cfg` continues the run it holds (`resume_differences`)."
     if not (cfg.resume and Path(last).exists()): return
-    saved = read_checkpoint(last).get('config')
+    ck = read_checkpoint(last)
+    if isinstance(ck.get('epoch'), int) and ck['epoch'] > cfg.epochs:
+        raise ValueError(f"{last} has trained {ck['epoch']} epochs; epochs={cfg.epochs} would end it before what it has done "
+                         f"and rewrite its record as a shorter run: resume with -p epochs {ck['epoch']} or more, or give a new out_dir")
+    saved = ck.get('config')
     diff = resume_differences(saved, cfg) if isinstance(saved, dict) else []
     if diff:
         fields = '; '.join(f"{k}: {a!r} in the checkpoint, {b!r} now" for k, a, b in diff)
@@ -313,14 +326,22 @@ def check_resume(cfg: TrainConfig, last) -> None:
                          f"out_dir for the new settings, or run with the checkpoint's values ({back}); settings that may "
                          f"change on resume: {', '.join(RESUME_MAY_DIFFER)}")
 
+def check_not_a_link(path) -> Path:
+    "Helper: `path`, unless it is a symbolic link: a run appends to its log, and must not write through a link out of its folder."
+    path = Path(path)
+    if path.is_symlink():
+        raise ValueError(f"{path} is a symbolic link (to {os.readlink(path)}): a run writes its files inside its own folder; "
+                         f"remove the link, or give this run another out_dir")
+    return path
+
 def trim_log(path, step: int) -> None:
     "Helper: drop the lines of log.jsonl `path` past global `step` (a resumed run trains those steps again and logs them anew)."
     path = Path(path)
     if not path.is_file(): return
     keep = []
-    for line in path.read_text().splitlines():
-        try: rec = json.loads(line)
-        except json.JSONDecodeError: continue                  # a line cut by a kill
+    for raw in path.read_bytes().splitlines():
+        try: line = raw.decode(); rec = json.loads(line)
+        except (UnicodeDecodeError, json.JSONDecodeError): continue   # a line cut by a kill, or damaged bytes
         if isinstance(rec, dict) and rec.get('step', 0) <= step: keep.append(line)
     atomic_write(path, ''.join(l + '\n' for l in keep).encode())
 
@@ -329,6 +350,28 @@ def _pid_alive(pid: int) -> bool:
     except ProcessLookupError: return False
     except PermissionError: return True                        # alive, another user's
     return True
+
+class StoppedBySignal(KeyboardInterrupt):
+    "Raised by `train` after a SIGINT or SIGTERM: the run stopped at a step boundary and saved a consistent `last.pt`."
+
+class InterruptedAgain(KeyboardInterrupt):
+    "Raised by a second SIGINT / SIGTERM while `train` finishes its step: it stops at once and saves nothing more."
+
+@contextlib.contextmanager
+def stop_on_signals(flag: dict, active: bool = True):
+    """While the body runs, SIGINT (Ctrl-C) and SIGTERM set `flag['requested']` (the signal's name) instead of
+    interrupting: the trainer checks it at the next step boundary and stops there with a consistent checkpoint. A second
+    signal raises `InterruptedAgain` at once. Outside the main thread, or with `active` False, nothing is installed."""
+    if not active or threading.current_thread() is not threading.main_thread():
+        yield flag; return
+    def handler(signum, frame):
+        if flag['requested']: raise InterruptedAgain()
+        flag['requested'] = signal.Signals(signum).name
+        print(f"\n{flag['requested']}: stopping after this step, with a checkpoint (send it again to stop at once)", file=sys.stderr)
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try: yield flag
+    finally:
+        for s, h in old.items(): signal.signal(s, h)
 
 @contextlib.contextmanager
 def run_lock(out_dir):
@@ -343,7 +386,10 @@ def run_lock(out_dir):
             break
         except FileExistsError:
             try: held = json.loads(path.read_text())
-            except (OSError, json.JSONDecodeError): held = {}
+            except (OSError, UnicodeDecodeError, json.JSONDecodeError): held = None
+            if not isinstance(held, dict) or 'pid' not in held:
+                raise RuntimeError(f"{path} exists but does not say which run holds it (empty or damaged): if no run is "
+                                   f"writing into {out_dir}, delete {path} and start again") from None
             if held.get('host') == me['host'] and isinstance(held.get('pid'), int) and not _pid_alive(held['pid']):
                 print(f"warning: taking over {path}: its run (pid {held['pid']}, started {held.get('started')}) is gone")
                 path.unlink(missing_ok=True); continue
@@ -466,7 +512,7 @@ def epoch_line(epoch: int, rec: dict) -> str:
     return f"epoch {epoch}: loss {rec['train']['loss']:.4f}{shown}  ({rec['seconds']:.0f} s)"
 
 # %% ../nbs/13_training.ipynb #b3ab84c4
-RESUME_STATE = ('history', 'epoch', 'step', 'batch_in_epoch', 'rng', 'global_batch', 'lr_base', 'grad_scaler')   # what every process needs
+RESUME_STATE = ('history', 'epoch', 'step', 'batch_in_epoch', 'rng', 'global_batch', 'lr_base', 'grad_scaler', 'epoch_sums')   # what every process needs
 
 def resume_position(batch_in_epoch: int, saved_global_batch: int, global_batch: int) -> tuple:
     """Helper: `(global batches of the epoch to skip, note)` when a checkpoint taken after `batch_in_epoch` global batches
@@ -542,7 +588,7 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: Pro
                 s.base_lrs = [lr0] * len(o.param_groups)
         if scaler is not None and st.get('grad_scaler'): scaler.load_state_dict(st['grad_scaler'])
         if main:
-            trim_log(out / 'log.jsonl', step)                   # steps logged after this checkpoint are trained again
+            trim_log(check_not_a_link(out / 'log.jsonl'), step)   # steps logged after this checkpoint are trained again
             print(f"resuming {last}: epoch {epoch0}, step {step}, batch {skip} of the epoch{note}")
     if info.distributed and (resuming or cfg.init_from):     # rank 0 read the weights and BatchNorm statistics: to all
         states = distributed.broadcast_object(dict(depth=depth_net.state_dict(), pose=pose_net.state_dict()) if main else None)
@@ -561,18 +607,23 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: Pro
         raise ValueError(f"{len(train_ds)} training snippets < the global batch {G} ({info.world_size} process(es) x "
                          f"batch_size {cfg.batch_size}); lower batch_size or use fewer processes")
     steps_done, epoch, pos, latest = 0, epoch0, skip, {}
-    log = open(out / 'log.jsonl', 'a') if main else None
-    extra = lambda: dict(global_batch=G, world_size=info.world_size, lr_base=lr0,
+    log = open(check_not_a_link(out / 'log.jsonl'), 'a') if main else None
+    sums, counts = {}, {}
+    extra = lambda: dict(global_batch=G, world_size=info.world_size, lr_base=lr0, epoch_sums=dict(sums=sums, counts=counts),
                          **(dict(grad_scaler=scaler.state_dict()) if scaler is not None else {}))
     save_last = lambda ep, b: (save_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers, ep, step, b, history, gen,
                                                extra()) if main else None)
+    resumed_sums = st.get('epoch_sums') if resuming and skip else None    # the running means of the epoch resumed mid-way
+    stop = dict(requested=None)
     try:
+      with stop_on_signals(stop, main):
         for epoch in range(epoch0, cfg.epochs):
             train_ds.set_epoch(epoch)
             order = _epoch_order(len(train_ds), cfg.seed, epoch)[:n_batches * G]
             loader = torch.utils.data.DataLoader(train_ds, batch_size=cfg.batch_size, num_workers=cfg.num_workers, drop_last=True,
                                                  sampler=distributed.shard_batches(order, cfg.batch_size, info, start=skip))
             sums, counts, t0 = {}, {}, time.time()
+            if resumed_sums: sums, counts, resumed_sums = dict(resumed_sums['sums']), dict(resumed_sums['counts']), None
             bar = tqdm(loader, total=n_batches - skip, desc=f'epoch {epoch + 1}/{cfg.epochs} [{cfg.ablation}]',
                        disable=not (cfg.progress and main), leave=False, mininterval=progress_interval())
             for b, batch in enumerate(bar, start=skip):
@@ -586,7 +637,9 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: Pro
                 except DivergenceError as e:          # nothing of this step applied; last.pt is the last good state
                     raise DivergenceError(e.what, e.samples, divergence_message(e, batch, cfg, step + 1, epoch, b, n_batches, last)) from None
                 r['seconds'] = time.perf_counter() - t_step          # float(loss) in train_step waits for the device
+                r['stop_requested'] = float(stop['requested'] is not None)
                 r = distributed.mean_over_processes(r, device)      # the global batch's terms (26_distributed)
+                stopping = r.pop('stop_requested') > 0               # any process signalled: all stop after this step
                 step += 1; steps_done += 1; pos = b + 1
                 for k, v in r.items():
                     if isinstance(v, float): sums[k] = sums.get(k, 0.) + v; counts[k] = counts.get(k, 0) + 1
@@ -598,6 +651,10 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: Pro
                 if max_steps and steps_done >= max_steps:
                     save_last(epoch, b + 1)
                     return distributed.broadcast_object(dict(history=history, stopped_at=step))
+                if stopping:                                          # a step boundary: a consistent state to save
+                    save_last(epoch, b + 1)
+                    if main: print(f"{stop['requested'] or 'a signal'}: saved {last} at step {step}; run again with the same out_dir to resume")
+                    raise StoppedBySignal(stop['requested'] or 'signal')
             skip = pos = 0
             # the schedules count epochs (restored on resume): torch's warning that an optimiser has not stepped in this
             # process before its schedule's first step misfires when a resumed run trains one network before the epoch ends
@@ -616,6 +673,10 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: Pro
                 _write_json(out / 'metrics.json', dict(config=asdict(cfg), history=history))
                 if cfg.progress: print(epoch_line(epoch + 1, rec))
             distributed.barrier()                                # the others wait for rank 0's test and files
+    except StoppedBySignal: raise                                  # saved at the step boundary above
+    except InterruptedAgain:                                     # mid-step: nothing of it is saved; last.pt is the last good state
+        if main: print(f"interrupted again: {last} keeps the last saved state; run again with the same out_dir to resume")
+        raise
     except KeyboardInterrupt:
         save_last(epoch, pos)
         if main: print(f"interrupted: saved {last}; run again with the same out_dir to resume")

@@ -1,5 +1,5 @@
 """Safe runs: no code is run from a checkpoint file on any path that reads one (resume, init_from, depthpose-eval)."""
-import builtins, re, subprocess, sys
+import builtins, json, re, subprocess, sys
 from pathlib import Path
 import pytest, torch
 from depthpose_nb import checkpoint, training
@@ -259,3 +259,98 @@ def test_an_epoch_file_cut_short_in_training_leaves_no_truncated_file(tmp_path, 
     monkeypatch.undo()
     training.train(smoke(tmp_path_factory, out))
     assert checkpoint.read_checkpoint(out / 'checkpoints' / 'epoch_01.pt')['epoch'] == 1
+
+
+@pytest.mark.parametrize('seqs', [('9', '10'), ('09', '11')])
+def test_a_test_sequence_the_data_lacks_is_named_not_dropped(tmp_path, tmp_path_factory, seqs):
+    "A mistyped test sequence (the data has 09 and 10) fails before training, naming it and the ones there are."
+    cfg = smoke(tmp_path_factory, tmp_path / 'run', test_sequences=seqs)
+    with pytest.raises(ValueError, match=r"test sequence\(s\) .* not in .*: the test sequences there are 09, 10"):
+        training.prepare_data(cfg)
+    assert sorted(training.prepare_data(smoke(tmp_path_factory, tmp_path / 'run', test_sequences=('10',)))[1]) == ['10']
+
+
+def test_undecodable_bytes_in_the_log_are_dropped_like_a_cut_line(tmp_path):
+    log = tmp_path / 'log.jsonl'
+    log.write_bytes(b'{"step": 10, "ph": 0.1}\n\xff\xfe\x00garbage\n{"step": 20, "ph": 0.2}\n{"step": 30, "ph": 0.3}\n')
+    training.trim_log(log, 20)
+    assert [json.loads(l)['step'] for l in log.read_text().splitlines()] == [10, 20]
+
+
+def test_a_lock_that_names_no_run_says_so(tmp_path):
+    (tmp_path / 'run.lock').write_text('')
+    with pytest.raises(RuntimeError, match=r"run\.lock exists but does not say which run holds it"):
+        with training.run_lock(tmp_path): pass
+
+
+def test_a_log_that_is_a_symlink_is_refused_before_training(tmp_path, tmp_path_factory):
+    outside = tmp_path / 'elsewhere.txt'; outside.write_text('keep me\n')
+    run = tmp_path / 'run'; run.mkdir()
+    (run / 'log.jsonl').symlink_to(outside)
+    with pytest.raises(ValueError, match=r"log\.jsonl is a symbolic link"):
+        training.train(smoke(tmp_path_factory, run))
+    assert outside.read_text() == 'keep me\n'
+
+
+def _signal_inside(monkeypatch, where: str, sig, at_call: int):
+    "Patch the step so that its `at_call`-th pass through `where` (forward / backward / optimizer) sends `sig` to this process."
+    import os
+    calls = dict(n=0)
+    def fire():
+        calls['n'] += 1
+        if calls['n'] == at_call: os.kill(os.getpid(), sig)
+    if where == 'forward':
+        real = training.compute_terms
+        monkeypatch.setattr(training, 'compute_terms', lambda *a, **k: (fire(), real(*a, **k))[1])
+    elif where == 'backward':
+        real = torch.Tensor.backward
+        monkeypatch.setattr(torch.Tensor, 'backward', lambda self, *a, **k: (fire(), real(self, *a, **k))[1])
+    else:
+        real = torch.optim.Adam.step
+        monkeypatch.setattr(torch.optim.Adam, 'step', lambda self, *a, **k: (fire(), real(self, *a, **k))[1])
+
+
+@pytest.mark.parametrize('where,sig', [('forward', 'SIGTERM'), ('backward', 'SIGINT'), ('optimizer', 'SIGTERM')])
+def test_a_signal_inside_a_step_stops_at_its_end_and_resumes_bit_exact(tmp_path, tmp_path_factory, monkeypatch, where, sig):
+    """SIGINT or SIGTERM at any point of a step: the step completes, last.pt holds that consistent state (weights, BatchNorm
+    statistics, the epoch's running means), and the resumed run ends exactly where an uninterrupted one does."""
+    import signal
+    ref = training.train(smoke(tmp_path_factory, tmp_path / 'ref'))
+    _signal_inside(monkeypatch, where, getattr(signal, sig), at_call=4)
+    with pytest.raises(training.StoppedBySignal):
+        training.train(smoke(tmp_path_factory, tmp_path / 'run'))
+    monkeypatch.undo()
+    saved = torch.load(tmp_path / 'run' / 'checkpoints' / 'last.pt', weights_only=False)
+    assert 0 < saved['step'] < 6 and saved['batch_in_epoch'] == saved['step']
+    got = training.train(smoke(tmp_path_factory, tmp_path / 'run'))
+    a, b = (torch.load(p / 'checkpoints' / 'last.pt', weights_only=False) for p in (tmp_path / 'ref', tmp_path / 'run'))
+    for net in ('depth_net', 'pose_net'):
+        assert all(torch.equal(a[net][k], b[net][k]) for k in a[net]), net            # weights and BatchNorm buffers
+    assert got['final'] == ref['final']
+    mean = lambda h: {k: v for k, v in h['history'][-1]['train'].items() if k != 'seconds'}
+    assert mean(got) == mean(ref)                                                      # the epoch's means over all its steps
+
+
+def test_resuming_with_fewer_epochs_than_trained_is_refused(tmp_path, tmp_path_factory):
+    "A run that trained 2 epochs cannot be resumed as a 1-epoch run: its record would say 1 epoch over a 2-epoch history."
+    out = tmp_path / 'run'
+    cfg = lambda n: training.validate({**training.asdict(smoke(tmp_path_factory, out)), 'epochs': n, 'steps_per_epoch': 2})
+    training.train(cfg(2))
+    before = (out / 'metrics.json').read_text()
+    with pytest.raises(ValueError, match=r"has trained 2 epochs; epochs=1 would end it before"):
+        training.train(cfg(1))
+    assert (out / 'metrics.json').read_text() == before
+
+
+def test_a_checkpoint_with_one_flipped_byte_is_refused_with_its_path(tmp_path):
+    "torch.load checks no CRC: a bit flipped inside a tensor would load as a slightly different network; the reader refuses it."
+    cfg = training.TrainConfig()
+    dn, pn = training.build_models(training.validate(dict(height=64, width=64, progress=False)), 'cpu')
+    path = tmp_path / 'last.pt'
+    checkpoint.save_checkpoint(path, cfg, dn, pn)
+    data = bytearray(path.read_bytes())
+    k = len(data) // 2                                         # the middle of the file: inside a weight tensor's bytes
+    data[k] ^= 0x01
+    path.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match=rf"{re.escape(str(path))}.*damaged.*CRC"):
+        checkpoint.read_checkpoint(path)
