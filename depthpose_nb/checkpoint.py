@@ -13,6 +13,7 @@ import torch
 from . import networks
 from .config import TrainConfig, resolve_device
 from .data import free_bytes
+from .monodepth2 import read_monodepth2_folder
 
 # %% auto #0
 __all__ = ['CKPT_FORMAT', 'READABLE_FORMATS', 'OLD_CKPT_FORMATS', 'ARCHITECTURE_KEYS', 'NUMPY_ARRAY_GLOBALS',
@@ -177,8 +178,7 @@ def read_checkpoint(path) -> dict:
     same dict (its `pose_net` is None when the folder has no pose files)."""
     path = Path(path)
     if path.is_dir() and (path / 'encoder.pth').is_file():    # a monodepth2 model folder (22_monodepth2)
-        from depthpose_nb.monodepth2 import read_monodepth2_folder
-        return read_monodepth2_folder(path)
+        return dict(format=CKPT_FORMAT, **read_monodepth2_folder(path))
     if path.is_dir():
         found = sorted(str(p) for p in list(path.glob('*.pt')) + list(path.glob('checkpoints/*.pt')))
         raise ValueError(f"checkpoint {path} is a folder; pass a checkpoint file"

@@ -8,18 +8,21 @@ import math
 from pathlib import Path
 import numpy as np
 import cv2
-from .kitti import read_raw_calib, OXTS_FIELDS
+from .kitti import read_raw_calib, OXTS_FIELDS, write_split, export_gt_depths
+import scipy.io
 import json
 import torch
 from .data import write_calib, write_times, write_frame, write_kitti_poses
 from .config import TrainConfig
 from .checkpoint import architecture, build_networks, save_checkpoint
+from . import evaluation_run, training
 
 # %% auto #0
 __all__ = ['FIXTURE_R_VELO_TO_CAM', 'FIXTURE_T_VELO_TO_CAM', 'FIXTURE_R_RECT', 'FIXTURE_T_CAM', 'STREET_PLANES', 'STREET_BOXES',
            'write_raw_calib', 'points_for_pixels', 'write_image', 'cityscapes_fixture_image', 'default_fixture_image',
-           'write_raw_drive', 'write_odometry_sequence', 'write_toy_sequence', 'write_fixture', 'render_scene_depth',
-           'write_report_fixture', 'write_test_video']
+           'write_raw_drive', 'write_odometry_sequence', 'write_eigen_fixture', 'write_make3d_fixture',
+           'write_toy_sequence', 'write_fixture', 'render_scene_depth', 'write_report_fixture', 'write_test_video',
+           'write_media_inputs']
 
 # %% ../nbs/18_fixtures.ipynb #f58c005e
 FIXTURE_R_VELO_TO_CAM = np.array([7.533745e-03, -9.999714e-01, -6.166020e-04, 1.480249e-02, 7.280733e-04, -9.998902e-01,
@@ -142,6 +145,34 @@ def write_odometry_sequence(root, seq='09', n_frames=5, width=96, height=32) -> 
     write_kitti_poses(root / 'poses' / f'{seq}.txt', np.stack(Ts))
     return np.stack(Ts)
 
+# %% ../nbs/18_fixtures.ipynb #636d5d3a
+def write_eigen_fixture(root, date: str = '2011_09_26', width: int = 96, height: int = 32) -> dict:
+    """Helper (tests): a KITTI raw root as `data_scripts/prepare_kitti_raw.py --out ROOT` leaves it, for the Eigen test: one
+    3-frame drive (`write_raw_drive`, drive 2) whose Velodyne scans see a wall at 10 m, 20 m right of column 63 and 60 m in
+    the top rows, `splits/eigen/test_files.txt` (frames 0 l, 2 l, 1 r) and `gt_depths.npz` (`kitti.export_gt_depths`).
+    Returns dict(root, raw, drive (the split's folder name), split, gt_depths)."""
+    root = Path(root); raw = root / 'kitti_raw'
+    cal = write_raw_calib(raw / date, width, height)
+    uu, vv = np.meshgrid(np.arange(2, width - 2, 3.0), np.arange(2, height - 2, 3.0))
+    wall = np.where(uu >= 63, 20.0, 10.0); wall[vv <= 14] = 60.0
+    write_raw_drive(raw, date, 2, n_frames=3, width=width, height=height, scans=[points_for_pixels(cal, uu, vv, velo_x=wall)] * 3)
+    drive = f'{date}/{date}_drive_0002_sync'
+    split = root / 'splits' / 'eigen' / 'test_files.txt'
+    write_split(split, [(drive, 0, 'l'), (drive, 2, 'l'), (drive, 1, 'r')])
+    export_gt_depths(raw, split, split.parent / 'gt_depths.npz')
+    return dict(root=root, raw=raw, drive=drive, split=split, gt_depths=split.parent / 'gt_depths.npz')
+
+def write_make3d_fixture(root) -> Path:
+    """Helper (tests): a Make3D folder in the published formats: two pairs `Test134/img-*.jpg` (grey 120x90) and
+    `Gridlaserdata/depth_sph_corr-*.mat` (`Position3DGrid` 55x305x4, depth in channel 4: 50 m, rows 17-37 at 10 m and
+    their columns from 244 at 20 m). Returns the folder."""
+    mk = Path(root); (mk / 'Test134').mkdir(parents=True, exist_ok=True); (mk / 'Gridlaserdata').mkdir(exist_ok=True)
+    grid = np.zeros((55, 305, 4)); grid[..., 3] = 50.; grid[17:38, :, 3] = 10.; grid[17:38, 244:, 3] = 20.
+    for stem in ('a-p-1', 'b-p-2'):
+        scipy.io.savemat(mk / 'Gridlaserdata' / f'depth_sph_corr-{stem}.mat', {'Position3DGrid': grid})
+        cv2.imwrite(str(mk / 'Test134' / f'img-{stem}.jpg'), np.full((120, 90, 3), 128, np.uint8))
+    return mk
+
 # %% ../nbs/18_fixtures.ipynb #e9b5d4d2
 def write_toy_sequence(root, seq: str = '00', n_frames: int = 6, height: int = 12, width: int = 32,
                        K=((30., 0., 15.5), (0., 30., 5.5), (0., 0., 1.)), with_gt: bool = True) -> np.ndarray:
@@ -220,17 +251,16 @@ def render_scene_depth(T_cam, K, H, W, planes=None, boxes=None):
 # %% ../nbs/18_fixtures.ipynb #72d1d0ad
 def write_report_fixture(folder, data_path) -> dict:
     """Helper (tests): under `folder`, `runs/baseline` and `runs/full` = real smoke training runs (train.ipynb's smoke, CPU),
-    `eval_full/` = `evaluate.run_evaluation` of the full run's checkpoint, `bench/step_time.json` = a hand-written file in the
+    `eval_full/` = `evaluation_run.run_evaluation` of the full run's checkpoint, `bench/step_time.json` = a hand-written file in the
     layout of benchmarks/step_time.py. `data_path`: synthetic root (the smoke benchmark is rendered at `data_path`_smoke).
     Returns dict(runs_dir, eval_dir, bench_json, data_path)."""
-    from depthpose_nb import training, evaluate                   # the trainer, only when this fixture is written
     folder = Path(folder); runs = folder / 'runs'
     for name in ('baseline', 'full'):
         cfg = training.smoke_config(training.validate(dict(ablation=name, smoke=True, data_path=str(data_path),
                                                            out_dir=str(runs / name), device='cpu', progress=False)))
         training.train(cfg)
     smoke_root = Path(data_path).parent / (Path(data_path).name + '_smoke')
-    evaluate.run_evaluation(runs / 'full' / 'checkpoints' / 'last.pt', 'synthetic', smoke_root, out_dir=folder / 'eval_full',
+    evaluation_run.run_evaluation(runs / 'full' / 'checkpoints' / 'last.pt', 'synthetic', smoke_root, out_dir=folder / 'eval_full',
                             device='cpu', figures=False)
     bench = dict(machine=dict(platform='fixture (hand-written)', processor='', torch=torch.__version__, threads=2, device='cpu'),
                  settings=dict(height=64, width=192, batch_size=2, steps=3, warmup=1),
@@ -256,3 +286,20 @@ def write_test_video(path, n_frames: int = 12, still=(), size=(160, 96), step: i
         frames.append(tex[:, x:x + w].copy()); vw.write(cv2.cvtColor(frames[-1], cv2.COLOR_RGB2BGR))
     vw.release()
     return frames
+
+# %% ../nbs/18_fixtures.ipynb #51d6a5d8
+def write_media_inputs(folder) -> dict:
+    """Helper (tests): the inputs a user gives `depthpose-predict` and the video-folder dataset, good and bad, in `folder`:
+    `one.png` (50x90 random), `seq/` (four 60x100 JPEGs written out of order, and a `notes.txt`), `clip.mp4` (5 frames
+    of 80x120, frame k grey 40 k), `empty/`, `bad.mp4` (zeros) and `bad.png` (not an image). Returns {name: path}."""
+    root = Path(folder); root.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(0)
+    cv2.imwrite(str(root / 'one.png'), rng.integers(0, 255, (50, 90, 3), dtype=np.uint8))
+    (root / 'seq').mkdir(exist_ok=True)
+    for i in (2, 0, 1, 3): cv2.imwrite(str(root / 'seq' / f'{i:03d}.jpg'), rng.integers(0, 255, (60, 100, 3), dtype=np.uint8))
+    (root / 'seq' / 'notes.txt').write_text('not an image')
+    vw = cv2.VideoWriter(str(root / 'clip.mp4'), cv2.VideoWriter_fourcc(*'mp4v'), 10, (120, 80))
+    for i in range(5): vw.write(np.full((80, 120, 3), 40 * i, np.uint8))
+    vw.release()
+    (root / 'empty').mkdir(exist_ok=True); (root / 'bad.mp4').write_bytes(b'\x00' * 100); (root / 'bad.png').write_bytes(b'png?')
+    return {n: root / n for n in ('one.png', 'seq', 'clip.mp4', 'empty', 'bad.mp4', 'bad.png')}

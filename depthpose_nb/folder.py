@@ -12,7 +12,7 @@ from tqdm import tqdm
 from .data import MissingDataError, atomic_write, scale_intrinsics_np, write_calib, write_times
 from .geometry import kitti_intrinsics
 from .kitti import image_differences
-from .predict import IMAGE_EXTS, iter_frames, list_inputs, read_intrinsics
+from .media import IMAGE_EXTS, iter_frames, list_inputs, read_intrinsics
 
 # %% auto #0
 __all__ = ['DIFF_WIDTH', 'FRAMES_DIR', 'VIDEO_EXTS', 'small_grey', 'moving_frames', 'list_sources', 'extract_sequence',
@@ -44,7 +44,7 @@ FRAMES_DIR = 'depthpose_frames'      # DIR/depthpose_frames: the extracted seque
 VIDEO_EXTS = ('.mp4', '.avi', '.mov', '.mkv', '.webm', '.m4v', '.mpg', '.mpeg', '.wmv')
 
 def list_sources(root) -> list:
-    """The sequences of a folder DIR: `[dict(kind='video'|'folder', path, name, frames, fps)]` (`predict.list_inputs`
+    """The sequences of a folder DIR: `[dict(kind='video'|'folder', path, name, frames, fps)]` (`media.list_inputs`
     entries) sorted by name, for every video and every image sub-folder of DIR, or DIR itself when it holds images only."""
     root = Path(root)
     if not root.is_dir():

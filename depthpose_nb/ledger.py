@@ -4,10 +4,9 @@
 
 # %% ../nbs/29_ledger.ipynb #f8b0d553
 from __future__ import annotations
-import argparse, hashlib, json, sys, time
+import hashlib, json, time
 from dataclasses import asdict
 from pathlib import Path
-import torch
 
 from . import training, numerics
 from .config import validate
@@ -21,7 +20,7 @@ __all__ = ['RECORD_FORMAT', 'RESULTS', 'NOT_MEASURED', 'CURVE_KEYS', 'TERMS', 'L
            'write_record', 'read_record', 'read_ledger', 'config_key', 'read_plan', 'cell_id', 'arm_cells',
            'plan_cells', 'cell_config', 'fills', 'filled', 'missing_cells', 'pick', 'thin_losses', 'whole_test',
            'record_from_run', 'record_path', 'run_cell', 'cell_timing', 'run_plan', 'takeoff_config', 'import_takeoff',
-           'import_takeoff_file', 'status_lines', 'main']
+           'import_takeoff_file', 'status_lines']
 
 # %% ../nbs/29_ledger.ipynb #6f07b693
 RECORD_FORMAT = 1
@@ -295,29 +294,3 @@ def status_lines(plan: dict, records: list, fingerprint: str) -> list:
     out.append(f"  all          {len(filled(plan, records, plan['fingerprint'])):3d} / {len(plan_cells(plan))} cells")
     return out
 
-def main(argv: list | None = None) -> int:
-    "depthpose-study: the study's ledger: its state, its runner and its report."
-    ap = argparse.ArgumentParser(prog='depthpose-study', description="the study's ledger (results/): state, runner, report")
-    ap.add_argument('--results', default=RESULTS, help='the ledger folder (plan.json, records/, report/)')
-    sub = ap.add_subparsers(dest='cmd', required=True)
-    sub.add_parser('status', help='cells filled per arm')
-    r = sub.add_parser('run', help='train missing cells, one at a time, writing each record as it finishes')
-    r.add_argument('--arm'); r.add_argument('--max-runs', type=int); r.add_argument('--cell', nargs='*', default=None)
-    r.add_argument('--work', default='runs/ledger', help='where the cells train (run folders, checkpoints: not committed)')
-    sub.add_parser('report', help='render results/report from the ledger alone (trains nothing)')
-    sub.add_parser('import-takeoff', help="records of benchmarks/takeoff.json's runs whose commits compute the plan's numerics")
-    a = ap.parse_args(argv)
-    plan_path = Path(a.results) / 'plan.json'
-    try:
-        if a.cmd == 'status':
-            print('\n'.join(status_lines(read_plan(plan_path), read_ledger(a.results), numerics.fingerprint())))
-        elif a.cmd == 'run':
-            run_plan(plan_path, a.results, a.work, a.arm, a.max_runs, a.cell)
-        elif a.cmd == 'import-takeoff':
-            import_takeoff_file(a.results)
-        else:
-            from depthpose_nb import study_report
-            for k, v in study_report.render_report(a.results).items(): print(f'{k}: {v}')
-        return 0
-    except LedgerError as e:
-        print(f'depthpose-study: {e}', file=sys.stderr); return 2

@@ -72,11 +72,11 @@ def _encoder_state(sd: dict, prefix: str) -> dict:
             if k.startswith('encoder.') and not k.startswith('encoder.fc.') and k not in MONODEPTH2_EXTRA_KEYS}
 
 def read_monodepth2_folder(path) -> dict:
-    """A monodepth2 model folder `path` -> a checkpoint dict of this package (`checkpoint.CKPT_FORMAT`): architecture
+    """A monodepth2 model folder `path` -> the contents of a checkpoint of this package, less its `format` (which
+    `checkpoint.read_checkpoint`, the one reader, adds): architecture
     (ResNet depth of `encoder.pth`, pose_net 'resnet', 4 scales), config (height / width from `encoder.pth`, the depth range
     0.1-100 m of monodepth2's `disp_to_depth`), `depth_net` and `pose_net` state dicts (float32; `pose_net` None without
     `pose_encoder.pth` and `pose.pth`), `source` 'monodepth2'."""
-    from depthpose_nb.checkpoint import CKPT_FORMAT
     p = Path(path)
     if not is_monodepth2_folder(p):
         missing = [f for f in MONODEPTH2_REQUIRED if not (p / f).is_file()]
@@ -100,5 +100,5 @@ def read_monodepth2_folder(path) -> dict:
             pose[k] = pose[k][:6]                  # monodepth2 predicts num_frames_to_predict_for transforms; it uses the first
     hw = {k: int(enc[k]) for k in ('height', 'width') if k in enc}
     arch = dict(depth_layers=layers, pose_net='resnet', num_scales=4)
-    return dict(format=CKPT_FORMAT, architecture=arch, depth_net=depth, pose_net=pose, epoch=None, step=None,
+    return dict(architecture=arch, depth_net=depth, pose_net=pose, epoch=None, step=None,
                 config=dict(**hw, min_depth=0.1, max_depth=100., **arch), source='monodepth2')

@@ -9,7 +9,7 @@ from dataclasses import asdict
 from pathlib import Path
 import torch
 
-from . import training
+from . import synthetic, training
 from .config import ABLATIONS, TrainConfig, validate
 from .geometry import kitti_intrinsics
 from .data import atomic_write
@@ -110,7 +110,6 @@ def schedule_part(settings: dict | None = None) -> dict:
 
 def data_part() -> dict:
     "The parameters that identify the embedded benchmark's rendering at the default settings (`synthetic.benchmark_params`)."
-    from depthpose_nb import synthetic
     return synthetic.benchmark_params(**training.benchmark_settings(validate(dict(progress=False))))[1]
 
 def fingerprint_parts(settings: dict | None = None, cases: dict | None = None) -> dict:

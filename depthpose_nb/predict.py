@@ -4,7 +4,7 @@
 
 # %% ../nbs/23_predict.ipynb #4f67ee58
 from __future__ import annotations
-import argparse, json, os, warnings
+import argparse, json, warnings
 from pathlib import Path
 import cv2
 import numpy as np
@@ -14,97 +14,12 @@ from tqdm import tqdm
 from . import evaluation, geometry, networks
 from .checkpoint import load_models
 from .config import resolve_device
-from .data import read_calib_file, resize_image
-from .evaluate import predict_depth_batch, resize_depth
+from .data import resize_image
+from .media import NO_INTRINSICS, colorize_depth, iter_frames, list_inputs, read_intrinsics
+from .inference import predict_depth_batch, resize_depth
 
 # %% auto #0
-__all__ = ['IMAGE_EXTS', 'KITTI_NORMALISED_K', 'NO_INTRINSICS', 'list_inputs', 'iter_frames', 'read_intrinsics', 'predict_stream',
-           'run_stream', 'colorize_depth', 'write_kitti_trajectory', 'trajectory_plot', 'predict', 'build_parser',
-           'main']
-
-# %% ../nbs/23_predict.ipynb #b81fd51b
-IMAGE_EXTS = ('.png', '.jpg', '.jpeg', '.bmp', '.tif', '.tiff', '.webp', '.ppm', '.pgm')
-
-def _video_frames(path):
-    """Helper: (frame count or None, fps or None) of a video OpenCV opens and reads one frame from; None if it cannot.
-    FFmpeg's own log lines (e.g. "moov atom not found" for a file that is no video) are silenced unless the user set
-    OPENCV_FFMPEG_LOGLEVEL: the error message says what is wrong."""
-    os.environ.setdefault('OPENCV_FFMPEG_LOGLEVEL', '-8')
-    cap = cv2.VideoCapture(str(path))
-    try:
-        if not cap.isOpened(): return None
-        ok, _ = cap.read()
-        if not ok: return None
-        n, fps = int(cap.get(cv2.CAP_PROP_FRAME_COUNT)), float(cap.get(cv2.CAP_PROP_FPS))
-        return (n if n > 0 else None), (fps if fps > 0 else None)
-    finally: cap.release()
-
-def list_inputs(inputs) -> list:
-    """INPUT paths -> `[dict(kind='image'|'folder'|'video', path, name, frames, fps)]`, checked: a missing path, an empty
-    folder, a file that is neither an image nor a video OpenCV can read, a video without frames each raise one clear
-    error naming the path."""
-    out = []
-    for x in inputs:
-        p = Path(x)
-        if not p.exists(): raise FileNotFoundError(f"input not found: '{p}'")
-        if p.is_dir():
-            imgs = sorted(q for q in p.iterdir() if q.is_file() and q.suffix.lower() in IMAGE_EXTS)
-            if not imgs: raise ValueError(f"folder '{p}' holds no images ({', '.join(IMAGE_EXTS)})")
-            out.append(dict(kind='folder', path=p, name=p.name, frames=imgs, fps=None))
-        elif p.suffix.lower() in IMAGE_EXTS: out.append(dict(kind='image', path=p, name=p.stem, frames=[p], fps=None))
-        else:
-            v = _video_frames(p)
-            if v is None:
-                raise ValueError(f"cannot read '{p}': not an image ({', '.join(IMAGE_EXTS)}) and not a video OpenCV can open "
-                                 "with at least one frame")
-            out.append(dict(kind='video', path=p, name=p.stem, frames=v[0], fps=v[1]))
-    return out
-
-def _read_rgb(path) -> np.ndarray:
-    img = cv2.imdecode(np.fromfile(str(path), dtype=np.uint8), cv2.IMREAD_COLOR) if Path(path).stat().st_size else None
-    if img is None: raise ValueError(f"cannot decode image '{path}': the file is corrupt or not an image")
-    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
-
-def iter_frames(source: dict):
-    "Yield `(name, rgb (H, W, 3) uint8)` of one `list_inputs` entry, in order (a video is read frame by frame)."
-    if source['kind'] != 'video':
-        for f in source['frames']: yield (f.stem, _read_rgb(f))
-        return
-    cap = cv2.VideoCapture(str(source['path']))
-    try:
-        i = 0
-        while True:
-            ok, bgr = cap.read()
-            if not ok: break
-            yield f"{source['name']}_{i:06d}", cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB); i += 1
-    finally: cap.release()
-
-# %% ../nbs/23_predict.ipynb #93d04f8b
-KITTI_NORMALISED_K = ((0.58, 0., 0.5), (0., 1.92, 0.5))      # monodepth2's KITTI intrinsics, in units of width / height
-
-NO_INTRINSICS = ("no --intrinsics: using KITTI's normalised intrinsics; depth and trajectory are relative (monocular: "
-                 "known up to a scale)")
-
-def read_intrinsics(spec, width: int, height: int, warn: bool = True) -> tuple:
-    """`(K (3,3) float64 in pixels of a width x height input, source)`: `spec` 'fx,fy,cx,cy', a KITTI calibration file
-    (`P2` or `P_rect_02`), or None for `KITTI_NORMALISED_K` scaled to the input (with the warning `NO_INTRINSICS`
-    unless `warn=False`)."""
-    if spec is None:
-        if warn: warnings.warn(NO_INTRINSICS)
-        K = np.eye(3); K[:2] = np.array(KITTI_NORMALISED_K) * [[width], [height]]
-        return K, 'kitti-normalised'
-    if Path(spec).is_file():
-        cal = read_calib_file(spec)
-        P = next((cal[k] for k in ('P2', 'P_rect_02') if isinstance(cal.get(k), np.ndarray) and cal[k].size == 12), None)
-        if P is None: raise ValueError(f"calibration file '{spec}' has no 'P2:' or 'P_rect_02:' line with 12 numbers")
-        return P.reshape(3, 4)[:, :3].astype(np.float64), str(spec)
-    try: fx, fy, cx, cy = (float(v) for v in str(spec).split(','))
-    except ValueError:
-        raise ValueError(f"--intrinsics {spec!r}: give 'fx,fy,cx,cy' (pixels of the input) or a KITTI calibration file") from None
-    if fx <= 0 or fy <= 0: raise ValueError(f"--intrinsics {spec!r}: focal lengths must be positive")
-    K = np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.]])
-    return K, 'argument'
-
+__all__ = ['predict_stream', 'run_stream', 'write_kitti_trajectory', 'trajectory_plot', 'predict', 'build_parser', 'main']
 
 # %% ../nbs/23_predict.ipynb #32b18ea3
 @torch.no_grad()
@@ -145,13 +60,6 @@ def run_stream(gen) -> tuple:
         except StopIteration as e: return items, e.value
 
 # %% ../nbs/23_predict.ipynb #67b70df4
-def colorize_depth(depth) -> np.ndarray:
-    "Inverse depth `(H, W)` in the magma colormap -> `(H, W, 3)` uint8 RGB, scaled to [0, its 95th percentile]."
-    import matplotlib
-    disp = 1. / np.maximum(np.asarray(depth, np.float64), 1e-6)
-    vmax = np.percentile(disp, 95)
-    return (matplotlib.colormaps['magma'](np.clip(disp / vmax, 0, 1))[..., :3] * 255).astype(np.uint8)
-
 def write_kitti_trajectory(path, poses):
     "`(N, 4, 4)` camera-to-world poses -> KITTI's poses format: one line per frame, the top 3x4 rows, 12 numbers."
     Path(path).write_text(''.join(' '.join(f'{v:.9e}' for v in P[:3].reshape(-1)) + '\n' for P in np.asarray(poses)))

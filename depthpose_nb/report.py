@@ -9,7 +9,7 @@ from dataclasses import asdict
 from pathlib import Path
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
-from . import config, evaluate, evaluation
+from . import config, evaluation, tables
 from .config import ABLATIONS, SMOKE, TrainConfig
 
 # %% auto #0
@@ -127,8 +127,8 @@ def depth_of(run) -> dict:
     return {k: mean.get(k) for k in METRICS}
 
 def paper_table3() -> dict:
-    "Helper (report): {ablation: {metric: value}} of the paper's Table III (`evaluate.PAPER_TABLES['III']`)."
-    return {r['ablation']: {k: r[k] for k in METRICS} for r in evaluate.PAPER_TABLES['III']}
+    "Helper (report): {ablation: {metric: value}} of the paper's Table III (`tables.PAPER_TABLES['III']`)."
+    return {r['ablation']: {k: r[k] for k in METRICS} for r in tables.PAPER_TABLES['III']}
 
 def table3_rows(chosen: dict) -> list:
     """Helper (report): one dict per Table III row, in the paper's order (`ABLATIONS`): name, status ('ok' |
@@ -194,10 +194,10 @@ def relative_markdown(rows: list) -> str:
 
 # %% ../nbs/20_report.ipynb #0a070210
 def table2_rows(chosen: dict) -> list:
-    """Helper (report): Table II rows: the paper's (`evaluate.PAPER_TABLES['II']`, KITTI odometry, ATE in m) then, per run in
+    """Helper (report): Table II rows: the paper's (`tables.PAPER_TABLES['II']`, KITTI odometry, ATE in m) then, per run in
     Table III order, ours for 3- and 5-frame snippets: dict(method, source, seq09=(mean, std) or None, seq10=..., frames)."""
     rows = [dict(method=r['method'], source='paper', seq09=tuple(r['seq09']), seq10=tuple(r['seq10']), frames=r['frames'])
-            for r in evaluate.PAPER_TABLES['II']]
+            for r in tables.PAPER_TABLES['II']]
     def cell(run, s, L):
         m = run['final'].get(s, {})
         return None if m.get(f'ate{L}_mean') is None else (m[f'ate{L}_mean'], m.get(f'ate{L}_std'))
@@ -360,9 +360,9 @@ def eval_markdown(evals: list) -> str:
         if dep is None: out.append(f"| `{e['path']}` | {ab} | ours ({meta.get('dataset')}{pp}): no depth metrics |" + ' |' * (1 + len(METRICS)))
         else: out.append(f"| `{e['path']}` | {ab} | ours ({meta.get('dataset')}{pp}) | {dep[0]} | " + ' | '.join(fmt(dep[1][k]) for k in METRICS) + ' |')
         if ab in paper: out.append(f"| | {ab} | paper (KITTI) | 80 | " + ' | '.join(fmt(paper[ab][k]) for k in METRICS) + ' |')
-        try: tables = evaluate.results_to_markdown(e['results'])
-        except (ValueError, KeyError) as err: tables = f'(tables not available: {err})'
-        parts += ['', f"### `{e['path']}`", ''] + [('##' + l) if l.startswith('#') else l for l in tables.splitlines()
+        try: laid_out = tables.results_to_markdown(e['results'])
+        except (ValueError, KeyError) as err: laid_out = f'(tables not available: {err})'
+        parts += ['', f"### `{e['path']}`", ''] + [('##' + l) if l.startswith('#') else l for l in laid_out.splitlines()
                                                      if l != '# depthpose_nb evaluation']
     return '\n'.join(out + parts)
 

@@ -18,8 +18,8 @@ from .checkpoint import save_checkpoint, load_models, read_checkpoint
 from .training import step_plan
 from .losses import DivergenceError
 from .data import atomic_write
-from . import evaluate, evaluation
-from .evaluate import PAPER_TABLES
+from . import evaluation, evaluation_run, inference, protocols
+from .tables import PAPER_TABLES
 
 # %% auto #0
 __all__ = ['STUDY_ROWS', 'PAPER_ROW', 'OWN_TEST', 'STUDY_METRICS', 'FIGURE_ALT', 'updates_per_network', 'row_config',
@@ -113,14 +113,14 @@ def run_study(plan: list, log=print, eval_dataset: str = '', eval_path: str = ''
 OWN_TEST = dict(synthetic='synthetic', kitti='kitti', kitti_odom='kitti_odom')   # training dataset: the test it has
 
 def eval_target(cfg: TrainConfig, eval_dataset: str = '', eval_path: str = '') -> tuple:
-    """Helper: `(dataset, folder)` on which the study evaluates runs of `cfg`: `eval_dataset` (an `evaluate.DATASETS`
+    """Helper: `(dataset, folder)` on which the study evaluates runs of `cfg`: `eval_dataset` (an `protocols.DATASETS`
     name) at `eval_path`; by default the training data's own test (the embedded benchmark's or KITTI odometry's test
     sequences; the Eigen split of a `prepare_kitti_raw.py` folder), at the training data's folder."""
     ds = eval_dataset or OWN_TEST.get(cfg.dataset)
     if ds is None:
         raise ValueError(f"the study trains on {cfg.dataset!r}, which has no test set of its own: pass eval_dataset "
                          "(e.g. 'kitti') and eval_path (a prepare_kitti_raw.py folder)")
-    evaluate.check_dataset(ds)
+    evaluation_run.check_dataset(ds)
     if not eval_path and ds != OWN_TEST.get(cfg.dataset):
         raise ValueError(f"eval_dataset {ds!r} differs from the training dataset {cfg.dataset!r}: pass its folder as eval_path")
     return ds, str(eval_path or data_root(cfg))
@@ -139,7 +139,7 @@ def write_untrained(cfg: TrainConfig, folder) -> Path:
     return ck
 
 def evaluate_checkpoint(ckpt, dataset: str, data_path, out_dir, device: str = 'auto') -> dict:
-    """`evaluate.run_evaluation` of `ckpt` on the whole test of `dataset` at `data_path`, written to `out_dir`
+    """`evaluation_run.run_evaluation` of `ckpt` on the whole test of `dataset` at `data_path`, written to `out_dir`
     (results.json, results.md, figures); the results already there are returned instead when they are of the same
     checkpoint step and dataset."""
     f = Path(out_dir) / 'results.json'
@@ -149,7 +149,7 @@ def evaluate_checkpoint(ckpt, dataset: str, data_path, out_dir, device: str = 'a
         if old['meta']['dataset'] == dataset and old['meta']['step'] == step and old['meta']['data_path'] == str(data_path):
             return old
     except (OSError, ValueError, KeyError, TypeError): pass
-    return evaluate.run_evaluation(ckpt, dataset, data_path, out_dir=out_dir, device=device, figures=False)
+    return evaluation_run.run_evaluation(ckpt, dataset, data_path, out_dir=out_dir, device=device, figures=False)
 
 def finish_run(p: dict, eval_dataset: str = '', eval_path: str = '') -> dict:
     """The study's evaluations of one finished run of `plan` entry `p`: dict(final=results of RUN/checkpoints/last.pt,
@@ -169,17 +169,17 @@ STUDY_METRICS = (('abs_rel', 'AbsRel', True), ('sq_rel', 'SqRel', True), ('rmse'
                  # key, header, lower is better
 
 def flat_metrics(res: dict) -> dict:
-    """Helper: the numbers the study reads from one `evaluate.run_evaluation` result (results.json): the depth metrics
+    """Helper: the numbers the study reads from one `evaluation_run.run_evaluation` result (results.json): the depth metrics
     of the first cap (`depth`, mean over the test frames) with `scale_cv` = ratio_std / ratio_mean (the spread of the
     per-frame median-scaling ratio: depth scale consistency along a sequence), the pose errors averaged over the test
-    sequences, the moving / static split (`evaluate.MOVING_KEYS`, where the data has masks) and `per_sequence`
+    sequences, the moving / static split (`protocols.MOVING_KEYS`, where the data has masks) and `per_sequence`
     {sequence: ate3_mean, ate3_std, ate5_mean, ate5_std} (Table II)."""
     out = dict(next(iter(res['depth'].values()))) if res.get('depth') else {}
     if out.get('ratio_mean'): out['scale_cv'] = out['ratio_std'] / out['ratio_mean']
     mean = (res.get('test') or {}).get('mean') or {}
-    out.update({k: mean[k] for k in evaluate.MOVING_KEYS if k in mean})
+    out.update({k: mean[k] for k in protocols.MOVING_KEYS if k in mean})
     pose = res.get('pose') or {}
-    for k in evaluate.POSE_KEYS:
+    for k in protocols.POSE_KEYS:
         vals = [v[k] for v in pose.values() if v.get(k) is not None]
         if vals: out[k] = float(np.mean(vals))
     out['per_sequence'] = {s: {k: v.get(k) for k in ('ate3_mean', 'ate3_std', 'ate5_mean', 'ate5_std')} for s, v in pose.items()}
@@ -374,13 +374,13 @@ def depth_figure(records: list, rows, n: int = 2, device='cpu') -> bytes | None:
     if not runs: return None
     meta = _results(runs[0][1]['path'])['meta']
     seqs = None
-    if meta['dataset'] == 'synthetic': seqs = evaluate._sequence_names(meta['data_path'])[-1:]
-    samples = evaluate.sample_inputs(meta['dataset'], meta['data_path'], meta['height'], meta['width'], n + 2, seqs)[1:-1][:n]
+    if meta['dataset'] == 'synthetic': seqs = protocols._sequence_names(meta['data_path'])[-1:]
+    samples = evaluation_run.sample_inputs(meta['dataset'], meta['data_path'], meta['height'], meta['width'], n + 2, seqs)[1:-1][:n]
     preds = {}
     for r, x in runs:
         dn, _, m = load_models(Path(x['path']) / 'checkpoints' / 'last.pt', device)
         imgs = torch.stack([s['image'] for s in samples]).to(next(dn.parameters()).device)
-        preds[r] = evaluate.predict_depth_batch(dn, imgs, False, m['min_depth'], m['max_depth'])[:, 0].cpu().numpy()
+        preds[r] = inference.predict_depth_batch(dn, imgs, False, m['min_depth'], m['max_depth'])[:, 0].cpu().numpy()
     fig, axes = plt.subplots(2 + len(runs), len(samples), figsize=(4.2 * len(samples), 1.35 * (2 + len(runs))), dpi=100,
                              squeeze=False)
     for j, s in enumerate(samples):
@@ -392,7 +392,7 @@ def depth_figure(records: list, rows, n: int = 2, device='cpu') -> bytes | None:
         for i, (r, _) in enumerate(runs):
             d = preds[r][j]
             if gt is not None:                          # median scaling to the GT, as the evaluation does
-                g = evaluate.resize_depth(d, *gt.shape); v = gt > 0; d = g * np.median(gt[v]) / np.median(g[v])
+                g = inference.resize_depth(d, *gt.shape); v = gt > 0; d = g * np.median(gt[v]) / np.median(g[v])
             axes[2 + i, j].imshow(1 / d, cmap='magma', vmin=lo, vmax=hi)
     labels = ['image', 'ground truth'] + [f'{r} (seed {x["seed"]})' for r, x in runs]
     for i, lab in enumerate(labels):

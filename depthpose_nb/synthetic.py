@@ -18,7 +18,9 @@ from pathlib import Path
 import numpy as np
 import cv2
 from tqdm import tqdm
-from .data import (atomic_write, write_calib, write_times, write_kitti_poses, write_frame,
+import torch
+from .geometry import kitti_intrinsics
+from .data import (atomic_write, write_calib, write_times, write_kitti_poses, write_frame, scale_intrinsics_np,
                                missing_frames, FRAME_DIRS)
 
 GENERATOR_VERSION = 'depthpose_nb.synthetic/1'
@@ -528,8 +530,6 @@ def check_intrinsics(K, H, W):
 def kitti_K(H, W):
     """KITTI intrinsics (helper) for an H x W image as a (3, 3) float64 numpy array: `geometry.kitti_intrinsics` in float64
     (fx = 0.58 W, cx = 0.5 W - 0.5, fy = 1.92 H, cy = 0.5 H - 0.5)."""
-    import torch                                             # lazy: importing the numpy renderer does not load torch
-    from depthpose_nb.geometry import kitti_intrinsics
     return kitti_intrinsics(H, W, dtype=torch.float64).numpy()
 
 def ray_directions(T_w_cam, K, H, W):
@@ -928,8 +928,7 @@ def render_frame(scene, T_w_cam, K, H, W, t=0.0, ss=1, filter_textures=True):
         if ss == 1:
             col, depth, moving = _render(scene, T, K, H, W, t)
         else:
-            from depthpose_nb.data import scale_intrinsics_np                # the project's pixel-centre rule
-            Ks = scale_intrinsics_np(K, ss, ss)
+            Ks = scale_intrinsics_np(K, ss, ss)                              # the project's pixel-centre rule
             col, depth, moving = _render(scene, T, Ks, H * ss, W * ss, t)
             col = col.reshape(H, ss, W, ss, 3).mean((1, 3))
             c = ss // 2

@@ -11,10 +11,12 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from . import distributed, photometric
+from . import __version__, distributed, photometric
 from .distributed import ProcessInfo
 from .data import OdometrySnippets, atomic_write
-from .evaluate import evaluate_sequences
+from .media import colorize_depth
+from .datasets import ODOM_TRAIN, benchmark_settings, prepare_data   # training.prepare_data, as before
+from .protocols import evaluate_sequences
 from .losses import loss_spec, compute_terms, combine, objective_names, check_finite, DivergenceError
 from .config import (ABLATIONS, get_ablation, SCHEDULES, PRECISIONS, TrainConfig, validate, SMOKE, smoke_config,
                                  policy_of, resolve_device, data_root, config_from_params)   # ABLATIONS, PRECISIONS, SMOKE, smoke_config, CKPT_FORMAT: used as training.*
@@ -22,13 +24,13 @@ from .checkpoint import (CKPT_FORMAT, architecture, build_networks, set_rng_stat
                                      load_checkpoint, read_checkpoint, check_checkpoint_space)
 
 # %% auto #0
-__all__ = ['ODOM_TRAIN', 'RANK_SEED_STRIDE', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'EPOCH_LINE_KEYS', 'RESUME_STATE',
-           'TRAIN_ENTRY', 'networks_to_train', 'step_plan', 'non_finite_gradients', 'train_step', 'benchmark_settings',
-           'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models',
-           'effective_lr', 'resolve_precision', 'run_config_record', 'check_out_dir', 'resume_differences',
-           'check_resume', 'check_not_a_link', 'trim_log', 'StoppedBySignal', 'InterruptedAgain', 'stop_on_signals',
-           'run_lock', 'divergence_message', 'batches_per_epoch', 'compile_networks', 'dry_run', 'progress_interval',
-           'RunMonitor', 'epoch_line', 'resume_position', 'train', 'launch', 'parse_param', 'read_params_file', 'main']
+__all__ = ['RANK_SEED_STRIDE', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'EPOCH_LINE_KEYS', 'RESUME_STATE', 'TRAIN_ENTRY',
+           'networks_to_train', 'step_plan', 'non_finite_gradients', 'train_step', 'predict_depth', 'evaluate',
+           'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models', 'effective_lr', 'resolve_precision',
+           'run_config_record', 'check_out_dir', 'resume_differences', 'check_resume', 'check_not_a_link', 'trim_log',
+           'StoppedBySignal', 'InterruptedAgain', 'stop_on_signals', 'run_lock', 'divergence_message',
+           'batches_per_epoch', 'compile_networks', 'dry_run', 'progress_interval', 'RunMonitor', 'epoch_line',
+           'resume_position', 'train', 'launch', 'parse_param', 'read_params_file', 'main']
 
 # %% ../nbs/13_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -127,74 +129,6 @@ def train_step(batch, depth_net, pose_net, optimizers: dict, cfg: TrainConfig, t
     if scaler is not None: out.update(grad_scale=float(scaler.get_scale()), overflow=float(bad_net is not None))
     return out
 
-# %% ../nbs/13_training.ipynb #b744cc50
-def benchmark_settings(cfg: TrainConfig) -> dict:
-    "Helper: the render settings of the synthetic benchmark for this run (smoke: tiny; default: see the synthetic notebook)."
-    if cfg.smoke: return dict(height=64, width=192, n_train=2, train_frames=12, test_frames=10)
-    return dict(height=192, width=640)
-
-ODOM_TRAIN = tuple(f'{i:02d}' for i in range(9))      # KITTI odometry: train 00-08, test 09-10
-
-def _named_tests(wanted, there: list, root) -> list:
-    "Helper: `wanted` test sequences, each one of `there` (the data's); a name the data lacks is an error naming both."
-    missing = [s for s in wanted if s not in there]
-    if missing:
-        raise ValueError(f"test sequence(s) {', '.join(map(str, missing))} not in {root}: the test sequences there are "
-                         f"{', '.join(there) or 'none'}; pass -p test_sequences with those names")
-    return list(wanted)
-
-def prepare_data(cfg: TrainConfig):
-    """Helper: (train dataset, {test sequence: dataset}) for `cfg`. synthetic: renders the benchmark when missing;
-    kitti: KITTI raw with the Eigen-Zhou split (no in-loop test set: evaluate with `depthpose-eval`);
-    kitti_odom: sequences 00-08, tests 09/10 (pose); cityscapes: `leftImg8bit_sequence` train (no test set); folder: your
-    own videos (`folder.prepare_folder`), every sequence not named in `test_sequences` trains, the named ones test."""
-    from depthpose_nb import synthetic, kitti, cityscapes, folder
-    root = Path(cfg.data_path)
-    if cfg.dataset == 'folder':                           # data_path: a folder of videos / image folders (25_folder)
-        man = folder.prepare_folder(root, cfg.intrinsics, cfg.static_threshold, progress=cfg.progress)
-        names = list(man['sequences'])
-        default = tuple(cfg.test_sequences) == TrainConfig.test_sequences and not set(cfg.test_sequences) & set(names)
-        test_seqs = [] if default else _named_tests(cfg.test_sequences, names, root)   # the default names KITTI's: none here
-        train_seqs = list(cfg.train_sequences) or [s for s in names if s not in test_seqs]
-        if not train_seqs:
-            raise ValueError(f"every sequence of {root} ({', '.join(names)}) is a test sequence; leave one to train on "
-                             "(-p test_sequences names the held-out ones)")
-        root = Path(man['root'])
-    elif cfg.dataset != 'synthetic' and not root.is_dir():
-        script = dict(kitti='prepare_kitti_raw.py', kitti_odom='prepare_kitti_odometry.py', cityscapes='prepare_cityscapes.py')[cfg.dataset]
-        raise FileNotFoundError(f"dataset folder {root} does not exist; prepare it with `python data_scripts/{script} --help` "
-                                f"or pass -p data_path PATH")
-    if cfg.dataset == 'kitti':                            # data_path: prepare_kitti_raw.py's --out, or the raw root itself
-        raw = root / 'kitti_raw' if (root / 'kitti_raw').is_dir() else root
-        cands = [Path(cfg.split)] if cfg.split else [b / 'splits' / 'eigen_zhou' / 'train_files.txt' for b in (root, raw.parent)]
-        split = next((c for c in cands if c.is_file()), cands[0])
-        if not split.is_file():
-            raise FileNotFoundError(f"split list {split} not found; data_scripts/prepare_kitti_raw.py fetches it, or pass -p split PATH")
-        root = raw
-        train = kitti.KittiRawSnippets(root, split, cfg.height, cfg.width, frame_ids=cfg.frame_ids, augment=cfg.augment,
-                                       img_ext=cfg.img_ext, seed=cfg.seed)
-        return train, {}
-    if cfg.dataset == 'cityscapes':
-        return cityscapes.CityscapesSequences(root, 'train', cfg.height, cfg.width, frame_ids=cfg.frame_ids, augment=cfg.augment,
-                                         img_ext=cfg.img_ext, seed=cfg.seed), {}
-    if cfg.dataset == 'kitti_odom':                       # data_path: prepare_kitti_odometry.py's --out, or its dataset/
-        if (root / 'dataset' / 'sequences').is_dir(): root = root / 'dataset'
-        train_seqs = list(cfg.train_sequences) or list(ODOM_TRAIN)
-        test_seqs = list(cfg.test_sequences)
-    if cfg.dataset == 'synthetic':
-        root = data_root(cfg)                             # the smoke run renders its own tiny benchmark beside data_path
-        # the benchmark is data: the same for every run seed (seed 0), so runs of several seeds share one folder
-        manifest = synthetic.render_benchmark(root, seed=0, progress=cfg.progress,
-                                              workers=1 if cfg.smoke else min(2, os.cpu_count() or 1),
-                                              **benchmark_settings(cfg))
-        train_seqs = list(cfg.train_sequences) or list(manifest['train_sequences'])
-        test_seqs = _named_tests(cfg.test_sequences, list(manifest['test_sequences']), root)
-    posed = cfg.dataset != 'folder'                       # own videos have no ground-truth poses
-    train = OdometrySnippets(root, train_seqs, cfg.height, cfg.width, frame_ids=cfg.frame_ids, augment=cfg.augment,
-                             seed=cfg.seed, require_poses=posed)
-    tests = {s: OdometrySnippets(root, [s], cfg.height, cfg.width, frame_ids=(0, 1), require_poses=posed) for s in test_seqs}
-    return train, tests
-
 # %% ../nbs/13_training.ipynb #13c214ee
 @torch.no_grad()
 def predict_depth(depth_net, images, min_depth=0.1, max_depth=100.) -> torch.Tensor:
@@ -202,7 +136,7 @@ def predict_depth(depth_net, images, min_depth=0.1, max_depth=100.) -> torch.Ten
     return photometric.disp_to_depth(depth_net(images)[0], min_depth, max_depth)[1]
 
 def evaluate(depth_net, pose_net, tests: dict, cfg: TrainConfig, device, max_frames: int = 0) -> dict:
-    """The run's test after an epoch: `evaluate.evaluate_sequences`, the one test loop that `depthpose-eval` runs too, with
+    """The run's test after an epoch: `protocols.evaluate_sequences`, the one test loop that `depthpose-eval` runs too, with
     the run's depth range and cap, on `tests` ({name: OdometrySnippets with frame_ids (0, 1)}) and their first
     `max_frames` pairs (0 = all). Returns {seq: {depth metrics..., ate3_mean, ate3_std, ate5_mean, ate5_std, traj_ate,
     ...}, 'mean': ...}; the networks' train/eval modes are restored."""
@@ -269,13 +203,12 @@ def run_config_record(cfg: TrainConfig, device=None, info: ProcessInfo | None = 
     """Helper: what config.json records: the resolved config, the ablation's terms, policy and weights, device, versions,
     and the processes (`info`): their number, the global batch and the learning rate the optimisers start from."""
     ab, info = get_ablation(cfg.ablation), info or ProcessInfo()
-    import depthpose_nb
     dev = torch.device(device) if device is not None else None
     return dict(config=asdict(cfg), ablation=dict(name=ab.name, description=ab.description, terms=ab.terms(),
                 policy_in_force=policy_of(cfg)), loss_weights=cfg.weights_loss,
                 device=dict(resolved=str(dev), name=torch.cuda.get_device_name(dev) if dev is not None and dev.type == 'cuda'
                             else platform.processor() or platform.machine(), threads=torch.get_num_threads()),
-                versions=dict(depthpose_nb=depthpose_nb.__version__, torch=torch.__version__, python=platform.python_version()),
+                versions=dict(depthpose_nb=__version__, torch=torch.__version__, python=platform.python_version()),
                 processes=dict(world_size=info.world_size, batch_per_process=cfg.batch_size,
                                global_batch=cfg.batch_size * info.world_size, lr_effective=effective_lr(cfg, info.world_size),
                                sync_bn=cfg.sync_bn, backend=torch.distributed.get_backend() if info.distributed else None))
@@ -488,7 +421,6 @@ class RunMonitor:
         for k, v in res.get('mean', {}).items():
             if isinstance(v, (int, float)) and math.isfinite(v): self.w.add_scalar(f'test/{k}', v, step)
         if self.samples:
-            from depthpose_nb.predict import colorize_depth
             was = depth_net.training; depth_net.eval()
             try:
                 for name, img in self.samples:
