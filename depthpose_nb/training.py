@@ -4,7 +4,7 @@
 
 # %% ../nbs/13_training.ipynb #e9544552
 from __future__ import annotations
-import argparse, contextlib, json, math, os, platform, random, shlex, signal, sys, tempfile, threading, time, warnings
+import contextlib, json, math, platform, random, shlex, sys, tempfile, time, warnings
 from dataclasses import asdict, replace
 from pathlib import Path
 import numpy as np
@@ -13,24 +13,23 @@ from tqdm import tqdm
 
 from . import __version__, distributed, photometric
 from .distributed import ProcessInfo
-from .data import OdometrySnippets, atomic_write
-from .media import colorize_depth
+from .data import atomic_write
+from .monitor import RunMonitor, epoch_line, progress_interval
+from .runfolder import (InterruptedAgain, StoppedBySignal, check_not_a_link, check_out_dir, check_resume, run_lock,
+                                    stop_on_signals, trim_log)
 from .datasets import ODOM_TRAIN, benchmark_settings, prepare_data   # training.prepare_data, as before
 from .protocols import evaluate_sequences
 from .losses import loss_spec, compute_terms, combine, objective_names, check_finite, DivergenceError
 from .config import (ABLATIONS, get_ablation, SCHEDULES, PRECISIONS, TrainConfig, validate, SMOKE, smoke_config,
-                                 policy_of, resolve_device, data_root, config_from_params)   # ABLATIONS, PRECISIONS, SMOKE, smoke_config, CKPT_FORMAT: used as training.*
+                                 policy_of, resolve_device, data_root)   # ABLATIONS, PRECISIONS, SMOKE, smoke_config, CKPT_FORMAT: used as training.*
 from .checkpoint import (CKPT_FORMAT, architecture, build_networks, set_rng_state, save_checkpoint,
                                      load_checkpoint, read_checkpoint, check_checkpoint_space)
 
 # %% auto #0
-__all__ = ['RANK_SEED_STRIDE', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'EPOCH_LINE_KEYS', 'RESUME_STATE', 'TRAIN_ENTRY',
-           'networks_to_train', 'step_plan', 'non_finite_gradients', 'train_step', 'predict_depth', 'evaluate',
-           'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models', 'effective_lr', 'resolve_precision',
-           'run_config_record', 'check_out_dir', 'resume_differences', 'check_resume', 'check_not_a_link', 'trim_log',
-           'StoppedBySignal', 'InterruptedAgain', 'stop_on_signals', 'run_lock', 'divergence_message',
-           'batches_per_epoch', 'compile_networks', 'dry_run', 'progress_interval', 'RunMonitor', 'epoch_line',
-           'resume_position', 'train', 'launch', 'parse_param', 'read_params_file', 'main']
+__all__ = ['RANK_SEED_STRIDE', 'RESUME_STATE', 'TRAIN_ENTRY', 'networks_to_train', 'step_plan', 'non_finite_gradients',
+           'train_step', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models',
+           'effective_lr', 'resolve_precision', 'run_config_record', 'divergence_message', 'batches_per_epoch',
+           'compile_networks', 'dry_run', 'resume_position', 'train', 'launch']
 
 # %% ../nbs/13_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -213,125 +212,6 @@ def run_config_record(cfg: TrainConfig, device=None, info: ProcessInfo | None = 
                                global_batch=cfg.batch_size * info.world_size, lr_effective=effective_lr(cfg, info.world_size),
                                sync_bn=cfg.sync_bn, backend=torch.distributed.get_backend() if info.distributed else None))
 
-# %% ../nbs/13_training.ipynb #e2daf40b
-RUN_FOLDER_ENTRIES = ('config.json', 'metrics.json', 'log.jsonl', 'checkpoints', 'figures', 'summary.md', 'dry_run.json',
-                      'eval_test', 'eval_study', 'tensorboard', 'run.lock', 'launch.json')
-RESUME_MAY_DIFFER = ('epochs', 'progress', 'num_workers', 'log_every', 'ckpt_every_steps', 'resume', 'dry_run', 'out_dir',
-                     'init_from', 'device', 'tensorboard', 'nproc', 'dist_timeout_minutes', 'compile')
-
-def check_out_dir(out_dir) -> Path:
-    """Helper: `out_dir` as a Path, after refusing an empty name and an existing folder that is not a run folder (it holds
-    entries other than `RUN_FOLDER_ENTRIES` (and their `.tmpPID` files) and `.ipynb` files, or a `config.json` that is not a run's record)."""
-    if not str(out_dir).strip(): raise ValueError("out_dir is empty: give the run a folder of its own, e.g. runs/NAME")
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir(): raise ValueError(f"out_dir {out} is a file: give the run a folder of its own")
-    if not out.is_dir(): return out
-    ours = lambda n: n.split('.tmp')[0] in RUN_FOLDER_ENTRIES or n.endswith('.ipynb')    # .tmpPID: an interrupted write
-    foreign = sorted(p.name for p in out.iterdir() if not ours(p.name))
-    if foreign:
-        raise ValueError(f"out_dir {out} is not a run folder (it holds {', '.join(foreign[:6])}{', ...' if len(foreign) > 6 else ''}); "
-                         "a run writes config.json, metrics.json, log.jsonl and checkpoints/ there: give a new or empty folder")
-    try: rec = json.loads((out / 'config.json').read_text()) if (out / 'config.json').is_file() else {}
-    except json.JSONDecodeError: rec = None
-    if rec is None or (rec and not (isinstance(rec.get('config'), dict) and 'ablation' in rec)):
-        raise ValueError(f"out_dir {out}: its config.json is not the record of a depthpose_nb run; give a new or empty folder")
-    return out
-
-def resume_differences(saved: dict, cfg: TrainConfig) -> list:
-    """Helper: `[(field, saved value, value now)]` for every setting outside `RESUME_MAY_DIFFER` in which `cfg` differs from
-    `saved` (a checkpoint's config dict; a field it lacks counts as equal: it predates the field)."""
-    now, saved = json.loads(json.dumps(asdict(cfg))), json.loads(json.dumps(saved, default=str))
-    return [(k, saved[k], v) for k, v in now.items() if k not in RESUME_MAY_DIFFER and k in saved and saved[k] != v]
-
-def check_resume(cfg: TrainConfig, last) -> None:
-    "Helper: with `cfg.resume` and a checkpoint `last`, fail unless `cfg` continues the run it holds (`resume_differences`)."
-    if not (cfg.resume and Path(last).exists()): return
-    ck = read_checkpoint(last)
-    if isinstance(ck.get('epoch'), int) and ck['epoch'] > cfg.epochs:
-        raise ValueError(f"{last} has trained {ck['epoch']} epochs; epochs={cfg.epochs} would end it before what it has done "
-                         f"and rewrite its record as a shorter run: resume with -p epochs {ck['epoch']} or more, or give a new out_dir")
-    saved = ck.get('config')
-    diff = resume_differences(saved, cfg) if isinstance(saved, dict) else []
-    if diff:
-        fields = '; '.join(f"{k}: {a!r} in the checkpoint, {b!r} now" for k, a, b in diff)
-        back = ' '.join(f"-p {k} {a}" for k, a, _ in diff if not isinstance(a, (list, dict)))
-        raise ValueError(f"{last} is a run with other settings ({fields}). Resuming would mix two configurations: give a new "
-                         f"out_dir for the new settings, or run with the checkpoint's values ({back}); settings that may "
-                         f"change on resume: {', '.join(RESUME_MAY_DIFFER)}")
-
-def check_not_a_link(path) -> Path:
-    "Helper: `path`, unless it is a symbolic link: a run appends to its log, and must not write through a link out of its folder."
-    path = Path(path)
-    if path.is_symlink():
-        raise ValueError(f"{path} is a symbolic link (to {os.readlink(path)}): a run writes its files inside its own folder; "
-                         f"remove the link, or give this run another out_dir")
-    return path
-
-def trim_log(path, step: int) -> None:
-    "Helper: drop the lines of log.jsonl `path` past global `step` (a resumed run trains those steps again and logs them anew)."
-    path = Path(path)
-    if not path.is_file(): return
-    keep = []
-    for raw in path.read_bytes().splitlines():
-        try: line = raw.decode(); rec = json.loads(line)
-        except (UnicodeDecodeError, json.JSONDecodeError): continue   # a line cut by a kill, or damaged bytes
-        if isinstance(rec, dict) and rec.get('step', 0) <= step: keep.append(line)
-    atomic_write(path, ''.join(l + '\n' for l in keep).encode())
-
-def _pid_alive(pid: int) -> bool:
-    try: os.kill(pid, 0)
-    except ProcessLookupError: return False
-    except PermissionError: return True                        # alive, another user's
-    return True
-
-class StoppedBySignal(KeyboardInterrupt):
-    "Raised by `train` after a SIGINT or SIGTERM: the run stopped at a step boundary and saved a consistent `last.pt`."
-
-class InterruptedAgain(KeyboardInterrupt):
-    "Raised by a second SIGINT / SIGTERM while `train` finishes its step: it stops at once and saves nothing more."
-
-@contextlib.contextmanager
-def stop_on_signals(flag: dict, active: bool = True):
-    """While the body runs, SIGINT (Ctrl-C) and SIGTERM set `flag['requested']` (the signal's name) instead of
-    interrupting: the trainer checks it at the next step boundary and stops there with a consistent checkpoint. A second
-    signal raises `InterruptedAgain` at once. Outside the main thread, or with `active` False, nothing is installed."""
-    if not active or threading.current_thread() is not threading.main_thread():
-        yield flag; return
-    def handler(signum, frame):
-        if flag['requested']: raise InterruptedAgain()
-        flag['requested'] = signal.Signals(signum).name
-        print(f"\n{flag['requested']}: stopping after this step, with a checkpoint (send it again to stop at once)", file=sys.stderr)
-    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try: yield flag
-    finally:
-        for s, h in old.items(): signal.signal(s, h)
-
-@contextlib.contextmanager
-def run_lock(out_dir):
-    """Hold `out_dir/run.lock` (pid, host, start time) while a run writes into `out_dir`. A lock held by a live process
-    fails with who holds it; one left by a process that is gone (same host, dead pid) is taken over with a warning."""
-    path = Path(out_dir) / 'run.lock'
-    me = dict(pid=os.getpid(), host=platform.node(), started=time.strftime('%Y-%m-%d %H:%M:%S'))
-    for _ in range(2):
-        try:
-            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            with os.fdopen(fd, 'w') as f: f.write(json.dumps(me))
-            break
-        except FileExistsError:
-            try: held = json.loads(path.read_text())
-            except (OSError, UnicodeDecodeError, json.JSONDecodeError): held = None
-            if not isinstance(held, dict) or 'pid' not in held:
-                raise RuntimeError(f"{path} exists but does not say which run holds it (empty or damaged): if no run is "
-                                   f"writing into {out_dir}, delete {path} and start again") from None
-            if held.get('host') == me['host'] and isinstance(held.get('pid'), int) and not _pid_alive(held['pid']):
-                print(f"warning: taking over {path}: its run (pid {held['pid']}, started {held.get('started')}) is gone")
-                path.unlink(missing_ok=True); continue
-            raise RuntimeError(f"{out_dir} is in use by another run (pid {held.get('pid')} on {held.get('host')}, started "
-                               f"{held.get('started')}); wait for it, or give this run another out_dir. If that run is gone "
-                               f"(another machine), delete {path}") from None
-    try: yield path
-    finally: path.unlink(missing_ok=True)
-
 # %% ../nbs/13_training.ipynb #7c9b899a
 def divergence_message(err: DivergenceError, batch: dict, cfg: TrainConfig, step: int, epoch: int, index: int,
                        n_batches: int, last: Path) -> str:
@@ -388,60 +268,6 @@ def dry_run(cfg: TrainConfig, steps: int = 3) -> dict:
     print(f"dry run: {len(train_ds)} snippets, {n_batches} batches/epoch, step {np.mean(steady):.3f} s -> "
           f"~{rep['est_epoch_minutes']:.1f} min/epoch on {device}")
     return rep
-
-# %% ../nbs/13_training.ipynb #9cda7fb0
-def progress_interval() -> float:
-    """Helper: seconds between progress-bar updates: tqdm's 0.1 on a terminal; 10 where the output is a stream that keeps
-    every update (a notebook kernel's, which `papermill --log-output` prints line by line, e.g. `make train`)."""
-    return 0.1 if getattr(sys.stderr, 'isatty', lambda: False)() else 10.
-
-class RunMonitor:
-    """TensorBoard event files of a run in `out/tensorboard` (nothing when `cfg.tensorboard` is False): `step` logs a
-    train_step record and the learning rates, `test` the means of an `evaluate` result and the depth of `n_images` test
-    frames (the first test sequence's, evenly spaced); `resume_step`: the step of the checkpoint a run resumes from."""
-    def __init__(self, cfg: TrainConfig, out, tests: dict | None = None, resume_step: int = 0, n_images: int = 3):
-        self.w, self.samples, self.cfg = None, [], cfg
-        if not cfg.tensorboard: return
-        from torch.utils.tensorboard import SummaryWriter
-        self.w = SummaryWriter(str(Path(out) / 'tensorboard'), purge_step=resume_step + 1 if resume_step else None)
-        if tests:
-            s, ds = next(iter(tests.items()))
-            idx = sorted(set(np.linspace(0, len(ds) - 1, min(n_images, len(ds))).round().astype(int).tolist()))
-            self.samples = [(f'{s}/{i:06d}', ds[i]['images'][0]) for i in idx]
-
-    def step(self, step: int, r: dict, optimizers: dict):
-        if self.w is None: return
-        for k, v in r.items():
-            if isinstance(v, float) and math.isfinite(v) and k != 'seconds': self.w.add_scalar(f'train/{k}', v, step)
-        if 'seconds' in r: self.w.add_scalar('time/step_seconds', r['seconds'], step)
-        for k, o in optimizers.items(): self.w.add_scalar(f'lr/{k}', o.param_groups[0]['lr'], step)
-
-    def test(self, step: int, res: dict, depth_net, device):
-        if self.w is None: return
-        for k, v in res.get('mean', {}).items():
-            if isinstance(v, (int, float)) and math.isfinite(v): self.w.add_scalar(f'test/{k}', v, step)
-        if self.samples:
-            was = depth_net.training; depth_net.eval()
-            try:
-                for name, img in self.samples:
-                    d = predict_depth(depth_net, img[None].to(device), self.cfg.min_depth, self.cfg.max_depth)[0, 0]
-                    self.w.add_image(f'depth/{name}', colorize_depth(d.float().cpu().numpy()), step, dataformats='HWC')
-            finally: depth_net.train(was)
-        self.w.flush()
-
-    def close(self):
-        if self.w is not None: self.w.close()
-
-# %% ../nbs/13_training.ipynb #808e63c4
-EPOCH_LINE_KEYS = (('abs_rel', 'abs_rel', 3), ('a1', 'a1', 3), ('ate5_mean', 'ate5', 4),
-                   ('photometric', 'photometric', 4), ('photometric_identity', 'unwarped', 4))
-
-def epoch_line(epoch: int, rec: dict) -> str:
-    """Helper: the console line after epoch `epoch` (1-based) of a history record `rec`: the training loss, the test means
-    the record has (`EPOCH_LINE_KEYS`: depth and pose metrics, or without ground truth the photometric test), seconds."""
-    m = rec.get('test', {}).get('mean', {})
-    shown = ''.join(f"  {label} {m[k]:.{d}f}" for k, label, d in EPOCH_LINE_KEYS if m.get(k) is not None)
-    return f"epoch {epoch}: loss {rec['train']['loss']:.4f}{shown}  ({rec['seconds']:.0f} s)"
 
 # %% ../nbs/13_training.ipynb #b3ab84c4
 RESUME_STATE = ('history', 'epoch', 'step', 'batch_in_epoch', 'rng', 'global_batch', 'lr_base', 'grad_scaler', 'epoch_sums')   # what every process needs
@@ -623,7 +449,7 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: Pro
     return distributed.broadcast_object(result)
 
 # %% ../nbs/13_training.ipynb #c60e0942
-TRAIN_ENTRY = "import sys; from depthpose_nb.training import main; sys.exit(main())"
+TRAIN_ENTRY = "import sys; from depthpose_nb.launch import main; sys.exit(main())"   # depthpose-train (39_launch)
 
 def launch(cfg: TrainConfig, max_steps: int | None = None) -> dict:
     """Start the run `cfg` in `cfg.nproc` processes on this node with torchrun (`distributed.torchrun_command`; each runs
@@ -647,50 +473,3 @@ def launch(cfg: TrainConfig, max_steps: int | None = None) -> dict:
         return dict(history=st['history'], stopped_at=st['step'])
     return json.loads((out / 'metrics.json').read_text())
 
-def parse_param(value: str):
-    """Helper: a `-p NAME VALUE` value as papermill's `-p` reads it, plus lists and dicts: JSON where it parses (4, 1e-4,
-    true, [0, -1, 1], {"ep": 0.002}), True / False / None, else the text itself."""
-    if value in ('True', 'False', 'None'): return {'True': True, 'False': False, 'None': None}[value]
-    try: return json.loads(value)
-    except json.JSONDecodeError: return value
-
-def read_params_file(path) -> dict:
-    "Helper: the settings in JSON file `path`: a dict of TrainConfig fields, or a run's config.json (its 'config' entry)."
-    try: rec = json.loads(Path(path).read_text())
-    except FileNotFoundError: raise FileNotFoundError(f"--config {path}: no such file") from None
-    except json.JSONDecodeError as e: raise ValueError(f"--config {path} is not JSON ({e})") from None
-    if not isinstance(rec, dict): raise ValueError(f"--config {path} must hold a JSON object of settings, got {type(rec).__name__}")
-    return rec['config'] if isinstance(rec.get('config'), dict) and 'ablation' in rec else rec
-
-def main(argv: list | None = None) -> int:
-    """`depthpose-train`: train one run with the parameters of nbs/train.ipynb, from `--config FILE` and `-p NAME VALUE`
-    pairs (later ones win). Started by torchrun (`torchrun --nproc_per_node N --no-python depthpose-train ...`) each
-    process trains its shard; `-p nproc N` starts the N processes itself."""
-    ap = argparse.ArgumentParser(prog='depthpose-train', description=main.__doc__.split('\n')[0].split(': ', 1)[1],
-                                 epilog="examples:\n  depthpose-train -p ablation full -p out_dir runs/full\n"
-                                        "  depthpose-train -p smoke True -p nproc 2 -p out_dir runs/smoke2\n"
-                                        "  torchrun --nproc_per_node 4 --no-python depthpose-train --config run.json\n"
-                                        "parameters: the fields of depthpose_nb.config.TrainConfig (nbs/train.ipynb lists them)",
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--config', help="JSON file: a dict of settings, or a run's config.json")
-    ap.add_argument('-p', '--param', nargs=2, action='append', default=[], metavar=('NAME', 'VALUE'),
-                    help='one setting, as papermill -p (JSON values parse: 4, 1e-4, True, "[0,-1,1]")')
-    ap.add_argument('--max-steps', type=int, default=None, help=argparse.SUPPRESS)     # tests: stop after N steps
-    a = ap.parse_args(argv)
-    try:
-        params = read_params_file(a.config) if a.config else {}
-        params.update({k: parse_param(v) for k, v in a.param})
-        cfg = config_from_params(params)
-    except (ValueError, FileNotFoundError) as e: ap.error(str(e))
-    if cfg.nproc > 1 and not distributed.process_info().distributed:        # start the processes, report their failure
-        try: launch(cfg, a.max_steps)
-        except RuntimeError as e: print(f"depthpose-train: error: {e}", file=sys.stderr); return 1
-        return 0
-    from torch.distributed.elastic.multiprocessing.errors import record     # torchrun's report shows a rank's error
-    res = record(train)(cfg, a.max_steps)
-    if torch.distributed.is_initialized(): torch.distributed.destroy_process_group()
-    if distributed.process_info().is_main and 'final' in res:
-        m = res['final'].get('mean', {})
-        print(f"done: {Path(cfg.out_dir) / 'metrics.json'}" +
-              ''.join(f"  {label} {m[k]:.{d}f}" for k, label, d in EPOCH_LINE_KEYS if m.get(k) is not None))
-    return 0
