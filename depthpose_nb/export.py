@@ -4,15 +4,17 @@
 
 # %% ../nbs/24_export.ipynb #d9b12542
 from __future__ import annotations
-import argparse, contextlib, io, logging, warnings
+import argparse, contextlib, io, logging, os, warnings
 from pathlib import Path
 import torch
 
 from . import networks, photometric
 from .checkpoint import load_models
+from .data import free_bytes
 
 # %% auto #0
-__all__ = ['EXPORT_FORMATS', 'DepthExport', 'PoseExport', 'pose_path', 'export_checkpoint', 'main']
+__all__ = ['EXPORT_FORMATS', 'DepthExport', 'PoseExport', 'pose_path', 'check_export_target', 'export_size', 'export_checkpoint',
+           'main']
 
 # %% ../nbs/24_export.ipynb #dc2615fd
 class DepthExport(torch.nn.Module):
@@ -37,40 +39,89 @@ def pose_path(out) -> Path:
     out = Path(out); return out.with_name(out.stem + '_pose' + out.suffix)
 
 def _save(module, example: tuple, fmt: str, out: Path, names_in, names_out):
-    out.parent.mkdir(parents=True, exist_ok=True)
+    "Helper: write `module` traced on `example` to the file `out` as `fmt` (one self-contained file: the weights inside)."
     if fmt == 'torchscript':
-        torch.jit.trace(module, example, check_trace=True).save(str(out)); return
+        with warnings.catch_warnings():       # the shape checks inside the encoder become constants of the trace, as meant
+            warnings.simplefilter('ignore', torch.jit.TracerWarning)
+            torch.jit.trace(module, example, check_trace=True).save(str(out))
+        return
     batch = torch.export.Dim('batch', min=1)
     log = logging.getLogger('torch.onnx')          # its registry logs each torchvision op it skips without torchvision
     level = log.level
     with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():       # the exporter's progress lines
         warnings.simplefilter('ignore'); log.setLevel(logging.ERROR)
         try: torch.onnx.export(module, example, str(out), input_names=list(names_in), output_names=list(names_out),
-                               dynamic_shapes=tuple({0: batch} for _ in example), dynamo=True)
+                               dynamic_shapes=tuple({0: batch} for _ in example), dynamo=True, external_data=False)
         finally: log.setLevel(level)
 
+def _mb(n): return f"{n / 1e6:.1f} MB"
+
+def check_export_target(out, force: bool = False) -> Path:
+    """Helper: `out` as a Path, after a one-line error (naming it) unless an export can be written there: `out` is no
+    folder, holds no file unless `force` (FileExistsError), and its folder (or the first existing one above) is writable."""
+    out = Path(out)
+    if out.is_dir(): raise IsADirectoryError(f"--out {out} is a folder; give a file name, e.g. {out / 'depth.onnx'}")
+    if out.exists() and not force:
+        raise FileExistsError(f"{out} exists; pass --force (force=True) to overwrite it, or choose another --out")
+    folder = out.parent.absolute()
+    while not folder.exists(): folder = folder.parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        raise PermissionError(f"cannot write {out}: {folder} is not a writable folder; choose another --out")
+    return out
+
+def export_size(*nets) -> int:
+    "Helper: bytes an export of `nets` needs on disk (None entries skipped): their weights and buffers plus 10 % and 1 MB of graph."
+    return sum(int(sum(t.numel() * t.element_size() for t in n.state_dict().values()) * 1.1) + 1_000_000
+               for n in nets if n is not None)
+
+def _write_all(jobs: list) -> list:
+    """Helper: each `(module, example, fmt, out, names_in, names_out)` of `jobs` to a temporary file beside its `out`, then
+    all renamed into place (`os.replace`) once every one is written. A write that fails (a full disk, a permission, torch's
+    'unexpected pos') removes the temporary files and is an OSError naming its path: the files at the `out`s stay as they were."""
+    tmps, out = [], jobs[0][3]
+    try:
+        for module, example, fmt, out, names_in, names_out in jobs:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            tmps.append(out.with_name(f'{out.stem}.tmp{os.getpid()}{out.suffix}'))
+            _save(module, example, fmt, tmps[-1], names_in, names_out)
+    except BaseException as e:
+        for t in tmps: t.unlink(missing_ok=True)
+        if not isinstance(e, (OSError, RuntimeError)): raise
+        raise OSError(f"could not write {out} ({type(e).__name__}: {' '.join(str(e).split())[:200]}); "
+                      f"{_mb(free_bytes(out.parent))} free on its disk; the file already there (if any) is kept. "
+                      "Free some space or choose another --out") from None
+    for t, (_, _, fmt, out, _, _) in zip(tmps, jobs):
+        stale = out.with_name(out.name + '.data') if fmt == 'onnx' and out.exists() else None
+        os.replace(t, out)
+        if stale: stale.unlink(missing_ok=True)     # the weights of the ONNX file just replaced (the new one holds its own)
+    return [job[3] for job in jobs]
+
 def export_checkpoint(checkpoint, out, fmt: str = 'onnx', pose: bool = False, height: int | None = None,
-                      width: int | None = None) -> list:
+                      width: int | None = None, force: bool = False) -> list:
     """Write the depth network of `checkpoint` (a depthpose_nb checkpoint or a monodepth2 model folder) to `out` as `fmt`
     ('onnx' | 'torchscript'), and with `pose` the pose network to `pose_path(out)`, at the checkpoint's resolution or
-    `height` x `width`. Returns the paths written."""
+    `height` x `width`. An existing file is overwritten only with `force`; each file is written to a temporary name
+    beside it and renamed into place once all are written (a failure keeps the files there). Returns the paths written."""
     if fmt not in EXPORT_FORMATS: raise ValueError(f"unknown format {fmt!r}; choose one of {', '.join(EXPORT_FORMATS)}")
+    out = check_export_target(out, force)
+    if pose: check_export_target(pose_path(out), force)
     if fmt == 'onnx':
         try: import onnxscript  # noqa: F401  (torch's ONNX exporter needs it)
         except ImportError: raise ImportError("ONNX export needs the export extras: pip install -e '.[export]'") from None
     dn, pn, meta = load_models(checkpoint, 'cpu')
+    if pose and pn is None: raise ValueError(f"{checkpoint} has no pose network to export (a depth-only monodepth2 folder)")
     H, W = height or meta['height'] or 192, width or meta['width'] or 640
     networks.check_image_size(H, W)
+    need, free = export_size(dn, pn if pose else None), free_bytes(out.parent)
+    if need > free:
+        raise OSError(f"not enough disk space at {out.parent.absolute()} for the export: about {_mb(need)} needed, {_mb(free)} "
+                      "free. Free some space or choose another --out")
     x = torch.rand(1, 3, H, W)
     networks.check_images(x, 'example image')
-    out, paths = Path(out), []
-    _save(DepthExport(dn, meta['min_depth'], meta['max_depth']).eval(), (x,), fmt, out, ['image'], ['disparity', 'depth'])
-    paths.append(out)
-    if pose:
-        if pn is None: raise ValueError(f"{checkpoint} has no pose network to export (a depth-only monodepth2 folder)")
-        _save(PoseExport(pn).eval(), (x, torch.rand(1, 3, H, W)), fmt, pose_path(out), ['first', 'second'], ['pose'])
-        paths.append(pose_path(out))
-    return paths
+    jobs = [(DepthExport(dn, meta['min_depth'], meta['max_depth']).eval(), (x,), fmt, out, ['image'], ['disparity', 'depth'])]
+    if pose: jobs.append((PoseExport(pn).eval(), (x, torch.rand(1, 3, H, W)), fmt, pose_path(out), ['first', 'second'], ['pose']))
+    return _write_all(jobs)
+
 
 # %% ../nbs/24_export.ipynb #6784f6df
 def main(argv=None) -> int:
@@ -85,8 +136,10 @@ def main(argv=None) -> int:
     p.add_argument('--pose', action='store_true', help='also export the pose network')
     p.add_argument('--height', type=int, default=None, help="input height (default: the checkpoint's, else 192)")
     p.add_argument('--width', type=int, default=None, help="input width (default: the checkpoint's, else 640)")
+    p.add_argument('--force', action='store_true', help='overwrite files already at --out (and NAME_pose.EXT)')
     a = p.parse_args(argv)
-    try: paths = export_checkpoint(a.checkpoint, a.out, a.format, a.pose, a.height, a.width)
-    except (FileNotFoundError, ValueError, ImportError, OSError) as e: p.exit(2, f"depthpose-export: error: {e}\n")
+    try: paths = export_checkpoint(a.checkpoint, a.out, a.format, a.pose, a.height, a.width, a.force)
+    except (ValueError, ImportError, OSError, RuntimeError) as e:           # FileNotFoundError and the rest: an OSError
+        p.exit(2, f"depthpose-export: error: {' '.join(str(e).split())}\n")  # one line, whatever the message holds
     print('wrote', ', '.join(map(str, paths)))
     return 0

@@ -354,3 +354,89 @@ def test_a_checkpoint_with_one_flipped_byte_is_refused_with_its_path(tmp_path):
     path.write_bytes(bytes(data))
     with pytest.raises(ValueError, match=rf"{re.escape(str(path))}.*damaged.*CRC"):
         checkpoint.read_checkpoint(path)
+
+
+# --- depthpose-export: an atomic write, no silent overwrite, one line for every way the output cannot be written ---
+
+@pytest.fixture(scope='module')
+def small_checkpoint(tmp_path_factory):
+    "A 0-step checkpoint at 64x64 (its config records the size), written once for the export tests."
+    cfg = training.validate(dict(height=64, width=64, progress=False))
+    dn, pn = checkpoint.build_networks(checkpoint.architecture(cfg))
+    return checkpoint.save_checkpoint(tmp_path_factory.mktemp('export_ckpt') / 'last.pt', cfg, dn, pn)
+
+
+def _cli(main, argv, capsys):
+    "Run a console script's `main(argv)` in this process: (exit status, stdout, stderr)."
+    try: code = main(argv)
+    except SystemExit as e: code = e.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def _one_line_error(code, err, *needles):
+    assert code == 2 and err.count('\n') == 1 and err.endswith('\n') and 'Traceback' not in err, (code, err)
+    for s in needles: assert s in err, (s, err)
+
+
+def _export_argv(ckpt, out, *more):
+    return ['--checkpoint', str(ckpt), '--format', 'torchscript', '--out', str(out), *more]
+
+
+def test_export_refuses_to_overwrite_without_force(tmp_path, small_checkpoint, capsys):
+    from depthpose_nb import export
+    out = tmp_path / 'depth.pt'
+    assert _cli(export.main, _export_argv(small_checkpoint, out), capsys)[0] == 0
+    out.write_bytes(b'an earlier export'); before = out.read_bytes()
+    code, _, err = _cli(export.main, _export_argv(small_checkpoint, out), capsys)
+    _one_line_error(code, err, str(out), '--force')
+    assert out.read_bytes() == before
+    assert _cli(export.main, _export_argv(small_checkpoint, out, '--force'), capsys)[0] == 0
+    assert out.read_bytes() != before and sorted(p.name for p in tmp_path.iterdir()) == ['depth.pt']
+    torch.jit.load(str(out))
+
+
+@pytest.mark.parametrize('error', [OSError(28, 'No space left on device'), PermissionError(13, 'Permission denied'),
+                                   RuntimeError('[enforce fail at inline_container.cc:626] . unexpected pos 1536 vs 1430')])
+def test_a_failed_export_keeps_the_earlier_file_and_leaves_no_temporary(tmp_path, small_checkpoint, capsys, monkeypatch, error):
+    "a write that fails half way (a full disk, a permission, torch's 'unexpected pos') keeps the file there, leaves no temp file"
+    from depthpose_nb import export
+    out = tmp_path / 'depth.pt'
+    out.write_bytes(b'an earlier export'); before = out.read_bytes()
+    def failing(module, example, fmt, path, *a, **k):
+        Path(path).write_bytes(b'PK\x03\x04 partial'); raise error
+    monkeypatch.setattr(export, '_save', failing)
+    code, _, err = _cli(export.main, _export_argv(small_checkpoint, out, '--force', '--pose'), capsys)
+    _one_line_error(code, err, str(out))
+    assert out.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ['depth.pt']
+
+
+def test_export_out_that_is_a_folder_is_one_line(tmp_path, small_checkpoint, capsys):
+    from depthpose_nb import export
+    folder = tmp_path / 'exports'; folder.mkdir(); (folder / 'keep.txt').write_text('mine')
+    code, _, err = _cli(export.main, _export_argv(small_checkpoint, folder, '--force'), capsys)
+    _one_line_error(code, err, str(folder), 'is a folder')
+    assert sorted(p.name for p in folder.iterdir()) == ['keep.txt']
+
+
+def test_export_into_a_read_only_folder_is_one_line(tmp_path, small_checkpoint, capsys):
+    import os, stat
+    from depthpose_nb import export
+    ro = tmp_path / 'ro'; ro.mkdir(); ro.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    try:
+        if os.access(ro, os.W_OK): pytest.skip('chmod does not stop this user from writing (root): see the PermissionError case above')
+        code, _, err = _cli(export.main, _export_argv(small_checkpoint, ro / 'depth.pt'), capsys)
+        _one_line_error(code, err, str(ro))
+        assert not list(ro.iterdir())
+    finally: ro.chmod(stat.S_IRWXU)
+
+
+def test_export_onto_a_full_disk_fails_before_writing(tmp_path, small_checkpoint, capsys, monkeypatch):
+    import shutil
+    from depthpose_nb import export
+    real = shutil.disk_usage
+    monkeypatch.setattr(shutil, 'disk_usage', lambda p: real(p)._replace(free=1_000_000))
+    out = tmp_path / 'depth.pt'
+    code, _, err = _cli(export.main, _export_argv(small_checkpoint, out, '--pose'), capsys)
+    _one_line_error(code, err, 'not enough disk space', str(tmp_path), '1.0 MB free')
+    assert not list(tmp_path.iterdir())
