@@ -16,9 +16,10 @@ from .data import free_bytes
 
 # %% auto #0
 __all__ = ['CKPT_FORMAT', 'READABLE_FORMATS', 'OLD_CKPT_FORMATS', 'ARCHITECTURE_KEYS', 'NUMPY_ARRAY_GLOBALS',
-           'check_checkpoint_format', 'architecture', 'check_architecture', 'build_networks', 'rng_state',
-           'set_rng_state', 'non_finite_weights', 'save_checkpoint', 'checkpoint_space', 'check_checkpoint_space',
-           'needs_pickle_message', 'read_checkpoint', 'load_checkpoint', 'convert_checkpoint', 'load_models']
+           'check_checkpoint_format', 'architecture', 'check_architecture', 'check_recorded_size', 'build_networks',
+           'rng_state', 'set_rng_state', 'non_finite_weights', 'save_checkpoint', 'checkpoint_space',
+           'check_checkpoint_space', 'needs_pickle_message', 'read_checkpoint', 'load_checkpoint', 'convert_checkpoint',
+           'load_models']
 
 # %% ../nbs/11_checkpoint.ipynb #d3bc5d0c
 CKPT_FORMAT = 'depthpose_nb/3'   # 3: only tensors and plain values (loads with weights_only=True); 2: the pose net is given
@@ -52,6 +53,18 @@ def check_architecture(arch, path):
         raise ValueError(f"checkpoint {path}: depth_layers={arch['depth_layers']!r} is not one of {tuple(networks.RESNET_SPECS)}")
     if arch['pose_net'] not in networks.POSE_KINDS:
         raise ValueError(f"checkpoint {path}: pose_net={arch['pose_net']!r} is not one of {networks.POSE_KINDS}")
+
+def check_recorded_size(cfg, path, where: str = 'config'):
+    """Helper: a clear error naming `path`, `where` the size is recorded and the field, unless the `height` / `width` that
+    `cfg` (a checkpoint's config dict; anything else is skipped) records, if any, can be a network input: the rule of
+    `networks.check_image_side` (a whole number, a multiple of 32, 64 to `networks.MAX_IMAGE_SIDE` pixels)."""
+    if not isinstance(cfg, dict): return
+    for name in ('height', 'width'):
+        if cfg.get(name) is None: continue                       # not recorded: the reader's caller picks a default
+        try: networks.check_image_side(name, cfg[name])
+        except ValueError as e:
+            raise ValueError(f"checkpoint {path}: its {where} records {name}={cfg[name]!r}, which no network input can be ({e}); "
+                             "the file was edited or damaged: use another checkpoint of the run, or retrain") from None
 
 def build_networks(arch: dict, weights: str | None = None) -> tuple:
     """`(DepthNet, PoseNet)` of the architecture `arch` (`ARCHITECTURE_KEYS`), freshly initialised from the current torch
@@ -178,7 +191,9 @@ def read_checkpoint(path) -> dict:
     path = Path(path)
     if path.is_dir() and (path / 'encoder.pth').is_file():    # a monodepth2 model folder (22_monodepth2)
         from depthpose_nb.monodepth2 import read_monodepth2_folder
-        return read_monodepth2_folder(path)
+        state = read_monodepth2_folder(path)
+        check_recorded_size(state['config'], path, 'encoder.pth')
+        return state
     if path.is_dir():
         found = sorted(str(p) for p in list(path.glob('*.pt')) + list(path.glob('checkpoints/*.pt')))
         raise ValueError(f"checkpoint {path} is a folder; pass a checkpoint file"
@@ -207,6 +222,7 @@ def read_checkpoint(path) -> dict:
     missing = [k for k in ('depth_net', 'pose_net', 'architecture') if k not in state]
     if missing: raise ValueError(f"checkpoint {path} lacks {missing}; it is incomplete: use another checkpoint of the run")
     check_architecture(state['architecture'], path)
+    check_recorded_size(state.get('config'), path)
     return state
 
 def _load_weights(path, state, depth_net, pose_net):
@@ -285,6 +301,7 @@ def load_models(checkpoint_path, device='cpu', architecture: dict | None = None)
     dn, pn = build_networks(arch)
     _load_weights(path, state, dn, pn)
     cfg, src = _run_config(path, state)
+    if src not in (None, 'checkpoint'): check_recorded_size(cfg, path, f"run's config {src}")   # its own: read_checkpoint did
     cfg = cfg or {}
     epoch = state.get('epoch')
     if epoch is None and path.stem.startswith('epoch_') and path.stem[6:].isdigit(): epoch = int(path.stem[6:])

@@ -53,6 +53,11 @@ def _load(path) -> dict:
     if not isinstance(sd, dict): raise ValueError(f"{path} holds a {type(sd).__name__}, not a monodepth2 state dict")
     return sd
 
+def _plain(v):
+    "Helper: a size monodepth2 stored (an int, or a one-element tensor, or a whole float) as an int; anything else as it is."
+    if torch.is_tensor(v) and v.numel() == 1: v = v.item()
+    return int(v) if isinstance(v, float) and v.is_integer() else v
+
 def _float32(sd: dict) -> dict:
     return {k: v.float() if torch.is_tensor(v) and v.is_floating_point() else v for k, v in sd.items()}
 
@@ -98,7 +103,7 @@ def read_monodepth2_folder(path) -> dict:
         for k in ('net.decoder.pose_head.weight', 'net.decoder.pose_head.bias'):
             if pose[k].shape[0] % 6: raise ValueError(f"{p / 'pose.pth'}: net.3 has {pose[k].shape[0]} outputs, not a multiple of 6")
             pose[k] = pose[k][:6]                  # monodepth2 predicts num_frames_to_predict_for transforms; it uses the first
-    hw = {k: int(enc[k]) for k in ('height', 'width') if k in enc}
+    hw = {k: _plain(enc[k]) for k in ('height', 'width') if k in enc}   # checked by the reader (checkpoint.check_recorded_size)
     arch = dict(depth_layers=layers, pose_net='resnet', num_scales=4)
     return dict(format=CKPT_FORMAT, architecture=arch, depth_net=depth, pose_net=pose, epoch=None, step=None,
                 config=dict(**hw, min_depth=0.1, max_depth=100., **arch), source='monodepth2')

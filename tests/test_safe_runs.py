@@ -440,3 +440,46 @@ def test_export_onto_a_full_disk_fails_before_writing(tmp_path, small_checkpoint
     code, _, err = _cli(export.main, _export_argv(small_checkpoint, out, '--pose'), capsys)
     _one_line_error(code, err, 'not enough disk space', str(tmp_path), '1.0 MB free')
     assert not list(tmp_path.iterdir())
+
+
+# --- an image size recorded in a checkpoint (or a run's config.json, or a monodepth2 encoder.pth) is checked on reading ---
+
+BAD_SIDES = [('height', 'abc'), ('width', '640'), ('height', 0), ('width', -64), ('height', 10**9), ('width', 100),
+             ('height', 192.5), ('width', True), ('height', [192])]
+
+
+def _checkpoint_at(path):
+    cfg = training.validate(dict(height=64, width=64, progress=False))
+    dn, pn = checkpoint.build_networks(checkpoint.architecture(cfg))
+    return checkpoint.save_checkpoint(path, cfg, dn, pn)
+
+
+@pytest.mark.parametrize('field,value', BAD_SIDES)
+def test_a_checkpoint_recording_a_bad_image_size_is_refused_by_the_reader(tmp_path, field, value):
+    "not a TypeError or cv2.error at the first resize: the reader names the file and the field"
+    path = _checkpoint_at(tmp_path / 'last.pt')
+    state = torch.load(path, weights_only=True); state['config'][field] = value; torch.save(state, path)
+    want = rf"checkpoint {re.escape(str(path))}: .*{field}={re.escape(repr(value))}"
+    with pytest.raises(ValueError, match=want): checkpoint.read_checkpoint(path)
+    with pytest.raises(ValueError, match=want): checkpoint.load_models(path)
+
+
+def test_a_run_config_recording_a_bad_image_size_is_refused(tmp_path):
+    "a checkpoint without its own config takes RUN/config.json's size: that one is checked too, naming config.json"
+    path = _checkpoint_at(tmp_path / 'run' / 'checkpoints' / 'epoch_01.pt')
+    state = torch.load(path, weights_only=True); state.pop('config'); torch.save(state, path)
+    rec = tmp_path / 'run' / 'config.json'
+    rec.write_text(json.dumps(dict(config={**training.asdict(training.TrainConfig()), 'width': 10**9})))
+    with pytest.raises(ValueError, match=rf"{re.escape(str(rec))}.*width=1000000000"): checkpoint.load_models(path)
+
+
+def test_a_monodepth2_folder_recording_a_bad_image_size_is_refused(tmp_path):
+    import shutil
+    src = Path('/work/shared/fixtures/monodepth2')
+    if not src.is_dir(): pytest.skip(f'{src} (a monodepth2 folder of random weights) is not on this machine')
+    folder = tmp_path / 'md2'; shutil.copytree(src, folder)
+    for value in (10**9, 'abc', -192):
+        enc = torch.load(folder / 'encoder.pth', weights_only=True); enc['height'] = value; torch.save(enc, folder / 'encoder.pth')
+        with pytest.raises(ValueError, match=rf"{re.escape(str(folder))}.*height={re.escape(repr(value))}"):
+            checkpoint.read_checkpoint(folder)
+
