@@ -11,8 +11,8 @@ import torch
 from . import networks
 
 # %% auto #0
-__all__ = ['MONODEPTH2_REQUIRED', 'MONODEPTH2_POSE', 'MONODEPTH2_EXTRA_KEYS', 'POSE_DECODER_NAMES', 'is_monodepth2_folder',
-           'depth_decoder_key', 'pose_decoder_key', 'resnet_layers', 'read_monodepth2_folder']
+__all__ = ['MONODEPTH2_REQUIRED', 'MONODEPTH2_POSE', 'MONODEPTH2_EXTRA_KEYS', 'POSE_DECODER_NAMES', 'POSE_FILE_KEYS',
+           'is_monodepth2_folder', 'depth_decoder_key', 'pose_decoder_key', 'resnet_layers', 'read_monodepth2_folder']
 
 # %% ../nbs/22_monodepth2.ipynb #cfc0794c
 MONODEPTH2_REQUIRED = ('encoder.pth', 'depth.pth')       # a monodepth2 model folder; pose_encoder.pth, pose.pth optional
@@ -36,6 +36,7 @@ def depth_decoder_key(key: str) -> str:
                      "decoder.10-13.conv.*: the DepthDecoder of monodepth2 with scales 0-3)")
 
 POSE_DECODER_NAMES = {'0': 'squeeze', '1': 'conv1', '2': 'conv2', '3': 'pose_head'}
+POSE_FILE_KEYS = tuple(f'net.{n}.{p}' for n in POSE_DECODER_NAMES for p in ('weight', 'bias'))   # every key of pose.pth
 
 def pose_decoder_key(key: str) -> str:
     "Helper: a key of monodepth2's `pose.pth` (`net.N.P`, N = 0-3) -> the key of `networks.PoseNet('resnet')`."
@@ -97,6 +98,12 @@ def read_monodepth2_folder(path) -> dict:
                                 "the pose network needs both (or neither, for depth only)")
     if all(have):
         penc, pdec = _float32(_load(p / 'pose_encoder.pth')), _float32(_load(p / 'pose.pth'))
+        lacking = [k for k in POSE_FILE_KEYS if k not in pdec]
+        if lacking:
+            raise ValueError(f"{p / 'pose.pth'} lacks {', '.join(lacking)} of monodepth2's PoseDecoder (it needs "
+                             f"{', '.join(POSE_FILE_KEYS)}): the file is incomplete or was edited. Re-save it from monodepth2 "
+                             "(Trainer.save_model writes them all), or remove pose_encoder.pth and pose.pth to load the depth "
+                             "network alone")
         if resnet_layers(penc) != 18:
             raise ValueError(f"{p / 'pose_encoder.pth'} is a ResNet-{resnet_layers(penc)}; this package's resnet pose network is a ResNet-18")
         pose = {**_encoder_state(penc, 'net.encoder.'), **{pose_decoder_key(k): v for k, v in pdec.items()}}

@@ -483,3 +483,18 @@ def test_a_monodepth2_folder_recording_a_bad_image_size_is_refused(tmp_path):
         with pytest.raises(ValueError, match=rf"{re.escape(str(folder))}.*height={re.escape(repr(value))}"):
             checkpoint.read_checkpoint(folder)
 
+
+
+@pytest.mark.parametrize('drop', [('net.3.weight',), ('net.3.weight', 'net.3.bias'), ('net.1.bias',)])
+def test_a_monodepth2_pose_file_without_its_decoder_keys_is_named(tmp_path, drop):
+    "a pose.pth missing keys of its PoseDecoder: a ValueError naming the file and the keys (it was a bare KeyError)"
+    import shutil
+    src = Path('/work/shared/fixtures/monodepth2')
+    if not src.is_dir(): pytest.skip(f'{src} (a monodepth2 folder of random weights) is not on this machine')
+    folder = tmp_path / 'md2'; shutil.copytree(src, folder)
+    sd = torch.load(folder / 'pose.pth', weights_only=True)
+    for k in drop: del sd[k]
+    torch.save(sd, folder / 'pose.pth')
+    want = rf"{re.escape(str(folder / 'pose.pth'))} lacks .*{re.escape(', '.join(drop))}.*[Rr]e-save it from monodepth2"
+    with pytest.raises(ValueError, match=want): checkpoint.read_checkpoint(folder)
+    with pytest.raises(ValueError, match=want): checkpoint.load_models(folder)
