@@ -105,6 +105,7 @@ def export_checkpoint(checkpoint, out, fmt: str = 'onnx', pose: bool = False, he
     if fmt not in EXPORT_FORMATS: raise ValueError(f"unknown format {fmt!r}; choose one of {', '.join(EXPORT_FORMATS)}")
     out = check_export_target(out, force)
     if pose: check_export_target(pose_path(out), force)
+    networks.check_given_sides(height, width)                      # before the checkpoint is read
     if fmt == 'onnx':
         try: import onnxscript  # noqa: F401  (torch's ONNX exporter needs it)
         except ImportError: raise ImportError("ONNX export needs the export extras: pip install -e '.[export]'") from None

@@ -6,8 +6,8 @@
 __all__ = ['RESNET_SPECS', 'IMAGE_MEAN', 'IMAGE_STD', 'IMAGENET_URLS', 'MAX_IMAGE_SIDE', 'POSE_CNN_CHANNELS', 'POSE_CNN_KERNELS',
            'POSE_SCALE', 'POSE_KINDS', 'count_parameters', 'BasicBlock', 'Bottleneck', 'normalize_image',
            'ResNetEncoder', 'guess_resnet_architecture', 'load_encoder_weights', 'imagenet_state_dict', 'read_weights',
-           'conv3x3', 'conv_elu', 'DepthDecoder', 'nearest_valid_sizes', 'check_image_side', 'check_image_size',
-           'check_images', 'DepthNet', 'PoseCNN', 'PoseDecoder', 'ResNetPoseNet', 'PoseNet']
+           'conv3x3', 'conv_elu', 'DepthDecoder', 'nearest_valid_sizes', 'check_image_side', 'check_given_sides',
+           'check_image_size', 'check_images', 'DepthNet', 'PoseCNN', 'PoseDecoder', 'ResNetPoseNet', 'PoseNet']
 
 # %% ../nbs/03_networks.ipynb #5265928e
 import numbers, re, socket, threading
@@ -305,6 +305,11 @@ def check_image_side(name: str, n, multiple: int = 32, minimum: int = 64, maximu
     if n % multiple or n < minimum:
         raise ValueError(f"image {name} {n} is not valid for the depth network: it must be a multiple of {multiple} and at "
                          f"least {minimum}; nearest valid: {' or '.join(map(str, nearest_valid_sizes(n, multiple, minimum)))}")
+
+def check_given_sides(height=None, width=None):
+    "helper: `check_image_side` for each of `height`, `width` that is given (not None), before a checkpoint supplies the other."
+    for name, n in (('height', height), ('width', width)):
+        if n is not None: check_image_side(name, n)
 
 def check_image_size(height: int, width: int, multiple: int = 32, minimum: int = 64, maximum: int | None = MAX_IMAGE_SIDE):
     """helper: raise ValueError unless height and width are whole numbers, multiples of `multiple`, at least `minimum` and

@@ -174,6 +174,7 @@ def predict(checkpoint, inputs, out_dir, height: int | None = None, width: int |
     frames, the trajectory, written to `out_dir` (see "Writing the outputs"); `checkpoint` is a depthpose_nb checkpoint
     or a monodepth2 model folder. Returns the record written to `out_dir/predict.json`."""
     sources = list_inputs(inputs)                                  # every input checked before any work
+    networks.check_given_sides(height, width)                      # and the sizes given, before the checkpoint is read
     dev = resolve_device(device)
     depth_net, pose_net, meta = load_models(checkpoint, dev)
     H, W = height or meta['height'] or 192, width or meta['width'] or 640

@@ -498,3 +498,20 @@ def test_a_monodepth2_pose_file_without_its_decoder_keys_is_named(tmp_path, drop
     want = rf"{re.escape(str(folder / 'pose.pth'))} lacks .*{re.escape(', '.join(drop))}.*[Rr]e-save it from monodepth2"
     with pytest.raises(ValueError, match=want): checkpoint.read_checkpoint(folder)
     with pytest.raises(ValueError, match=want): checkpoint.load_models(folder)
+
+
+def test_image_sides_have_one_upper_bound_in_config_and_predict(tmp_path, capsys):
+    "TrainConfig and depthpose-predict refuse a side above networks.MAX_IMAGE_SIDE (predict before loading the checkpoint)"
+    import cv2, numpy as np
+    from depthpose_nb import networks, predict
+    big = networks.MAX_IMAGE_SIDE + 32                                   # a multiple of 32: only the bound is wrong
+    assert networks.MAX_IMAGE_SIDE == 8192
+    for field in ('height', 'width'):
+        with pytest.raises(ValueError, match=rf"{field} {big} .*MAX_IMAGE_SIDE = 8192"): training.validate({field: big})
+    assert training.validate(dict(height=8192, width=64)).height == 8192
+    img = tmp_path / 'frame.png'; cv2.imwrite(str(img), np.zeros((64, 64, 3), np.uint8))
+    for field in ('height', 'width'):
+        code, _, err = _cli(predict.main, [str(img), '--checkpoint', str(tmp_path / 'none.pt'), '--out', str(tmp_path / 'o'),
+                                           f'--{field}', str(big)], capsys)
+        _one_line_error(code, err, f'{field} {big}', 'MAX_IMAGE_SIDE = 8192')
+    assert not (tmp_path / 'o').exists()
