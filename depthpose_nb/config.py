@@ -249,7 +249,9 @@ def resolve_device(name: str) -> torch.device:
     if name.startswith('cuda') and not torch.cuda.is_available():
         raise ValueError(f"device={name!r} but torch sees no CUDA device (torch {torch.__version__}); use device='cpu' "
                          "or install a CUDA build of torch")
-    return torch.device(name)
+    try: return torch.device(name)
+    except RuntimeError: raise ValueError(f"device={name!r} is not a device name torch knows; use 'auto', 'cpu', 'cuda' or "
+                                          "'cuda:N'") from None
 
 # %% ../nbs/10_config.ipynb #807d8bcd
 OPTIONAL_FIELDS = tuple(f.name for f in dataclasses.fields(TrainConfig) if 'None' in str(f.type))   # '' stands for None

@@ -739,6 +739,7 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
     if dataset is not None:
         check_dataset(dataset)
         if data_path is None: raise ValueError(f"dataset {dataset!r} needs its folder: pass --data-path DIR")
+    networks.check_given_sides(height, width)                      # the sizes given, before the checkpoint is read
     dev = resolve_device(device)
     depth_net, pose_net, meta = load_models(checkpoint, dev)
     run, frames, own = meta['config'] or {}, 0, dataset is None
@@ -859,6 +860,9 @@ def main(argv=None) -> int:
     results.json / results.md into --out. Errors (missing or bad checkpoint, missing data) exit with status 2 and a message."""
     p = build_parser()
     a = p.parse_args(argv)
+    if a.batch_size < 1: p.error(f"--batch-size must be >= 1, got {a.batch_size}")
+    if a.max_images < 0: p.error(f"--max-images must be >= 0 (0: all images), got {a.max_images}")
+    if a.num_workers < 0: p.error(f"--num-workers must be >= 0, got {a.num_workers}")
     out = Path(a.out) if a.out else default_out_dir(a.checkpoint, a.dataset)
     try:
         res = run_evaluation(a.checkpoint, a.dataset, a.data_path, gt_depths=a.gt_depths, max_depth=a.max_depth,
@@ -866,8 +870,8 @@ def main(argv=None) -> int:
                              sequences=a.sequences, split=a.split, align=a.align, batch_size=a.batch_size,
                              max_images=a.max_images, num_workers=a.num_workers, progress=sys.stderr.isatty(),
                              figures=not a.no_figures, intrinsics=a.intrinsics)
-    except (ValueError, FileNotFoundError) as e:
-        p.exit(2, f"depthpose-eval: error: {e}\n")
+    except (ValueError, OSError) as e:                                     # FileNotFoundError, MissingDataError among them
+        p.exit(2, f"depthpose-eval: error: {' '.join(str(e).split())}\n")  # one line, whatever the message holds
     print(results_to_markdown(res))
     print(f"\nwrote {out / 'results.json'} and {out / 'results.md'}")
     return 0

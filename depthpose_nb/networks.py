@@ -303,8 +303,8 @@ def check_image_side(name: str, n, multiple: int = 32, minimum: int = 64, maximu
     ValueError naming `name` unless `n` is a whole number, a multiple of `multiple`, at least `minimum`, at most `maximum`."""
     _check_side_value(name, n, maximum)
     if n % multiple or n < minimum:
-        raise ValueError(f"image {name} {n} is not valid for the depth network: it must be a multiple of {multiple} and at "
-                         f"least {minimum}; nearest valid: {' or '.join(map(str, nearest_valid_sizes(n, multiple, minimum)))}")
+        raise ValueError(f"image {name} {n} is not valid for the depth network: height and width must be multiples of {multiple} "
+                         f"and at least {minimum}. Nearest valid {name}: {' or '.join(map(str, nearest_valid_sizes(n, multiple, minimum)))}")
 
 def check_given_sides(height=None, width=None):
     "helper: `check_image_side` for each of `height`, `width` that is given (not None), before a checkpoint supplies the other."

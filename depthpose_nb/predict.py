@@ -4,7 +4,7 @@
 
 # %% ../nbs/23_predict.ipynb #4f67ee58
 from __future__ import annotations
-import argparse, json, os, warnings
+import argparse, json, math, os, warnings
 from pathlib import Path
 import cv2
 import numpy as np
@@ -175,6 +175,7 @@ def predict(checkpoint, inputs, out_dir, height: int | None = None, width: int |
     or a monodepth2 model folder. Returns the record written to `out_dir/predict.json`."""
     sources = list_inputs(inputs)                                  # every input checked before any work
     networks.check_given_sides(height, width)                      # and the sizes given, before the checkpoint is read
+    if intrinsics is not None: read_intrinsics(intrinsics, 64, 64)  # and their form (each input's own size comes later)
     dev = resolve_device(device)
     depth_net, pose_net, meta = load_models(checkpoint, dev)
     H, W = height or meta['height'] or 192, width or meta['width'] or 640
@@ -242,11 +243,11 @@ def main(argv=None) -> int:
     "Console script `depthpose-predict` (helper): errors (bad input, bad checkpoint) exit with status 2 and one line."
     p = build_parser()
     a = p.parse_args(argv)
-    if a.batch_size < 1: p.error('--batch-size must be at least 1')
-    if a.scale <= 0: p.error('--scale must be positive')
+    if a.batch_size < 1: p.error(f'--batch-size must be at least 1, got {a.batch_size}')
+    if not (a.scale > 0 and math.isfinite(a.scale)): p.error(f'--scale must be a positive finite number, got {a.scale}')
     try:
         rec = predict(a.checkpoint, a.inputs, a.out, a.height, a.width, a.intrinsics, a.scale, a.save_png16, a.device, a.batch_size)
-    except (FileNotFoundError, ValueError, OSError) as e:
-        p.exit(2, f"depthpose-predict: error: {e}\n")
+    except (ValueError, OSError) as e:                                       # FileNotFoundError among them
+        p.exit(2, f"depthpose-predict: error: {' '.join(str(e).split())}\n")  # one line, whatever the message holds
     print(f"{sum(e['frames'] for e in rec['inputs'])} frames -> {a.out} (predict.json lists the files)")
     return 0

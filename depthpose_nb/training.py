@@ -24,11 +24,12 @@ from .checkpoint import (CKPT_FORMAT, architecture, build_networks, set_rng_stat
 # %% auto #0
 __all__ = ['ODOM_TRAIN', 'RANK_SEED_STRIDE', 'RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'EPOCH_LINE_KEYS', 'RESUME_STATE',
            'TRAIN_ENTRY', 'networks_to_train', 'step_plan', 'non_finite_gradients', 'train_step', 'benchmark_settings',
-           'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head', 'init_disparity_bias', 'build_models',
-           'effective_lr', 'resolve_precision', 'run_config_record', 'check_out_dir', 'resume_differences',
-           'check_resume', 'check_not_a_link', 'trim_log', 'StoppedBySignal', 'InterruptedAgain', 'stop_on_signals',
-           'run_lock', 'divergence_message', 'batches_per_epoch', 'compile_networks', 'dry_run', 'progress_interval',
-           'RunMonitor', 'epoch_line', 'resume_position', 'train', 'launch', 'parse_param', 'read_params_file', 'main']
+           'check_data_folder', 'prepare_data', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head',
+           'init_disparity_bias', 'build_models', 'effective_lr', 'resolve_precision', 'run_config_record',
+           'check_out_dir', 'resume_differences', 'check_resume', 'check_not_a_link', 'trim_log', 'StoppedBySignal',
+           'InterruptedAgain', 'stop_on_signals', 'run_lock', 'divergence_message', 'batches_per_epoch',
+           'compile_networks', 'dry_run', 'progress_interval', 'RunMonitor', 'epoch_line', 'resume_position', 'train',
+           'launch', 'parse_param', 'read_params_file', 'main']
 
 # %% ../nbs/13_training.ipynb #bfdf6117
 def networks_to_train(step: int, epoch: int, policy: str, schedule: str = 'step', every: int = 1) -> tuple:
@@ -143,6 +144,14 @@ def _named_tests(wanted, there: list, root) -> list:
                          f"{', '.join(there) or 'none'}; pass -p test_sequences with those names")
     return list(wanted)
 
+def check_data_folder(cfg: TrainConfig):
+    "Helper: FileNotFoundError unless `cfg.data_path` is a folder, for the datasets that are prepared beforehand (kitti, kitti_odom, cityscapes)."
+    root = Path(cfg.data_path)
+    if cfg.dataset not in ('synthetic', 'folder') and not root.is_dir():      # synthetic: rendered when missing; folder: its own check
+        script = dict(kitti='prepare_kitti_raw.py', kitti_odom='prepare_kitti_odometry.py', cityscapes='prepare_cityscapes.py')[cfg.dataset]
+        raise FileNotFoundError(f"dataset folder {root} does not exist; prepare it with `python data_scripts/{script} --help` "
+                                f"or pass -p data_path PATH")
+
 def prepare_data(cfg: TrainConfig):
     """Helper: (train dataset, {test sequence: dataset}) for `cfg`. synthetic: renders the benchmark when missing;
     kitti: KITTI raw with the Eigen-Zhou split (no in-loop test set: evaluate with `depthpose-eval`);
@@ -160,10 +169,7 @@ def prepare_data(cfg: TrainConfig):
             raise ValueError(f"every sequence of {root} ({', '.join(names)}) is a test sequence; leave one to train on "
                              "(-p test_sequences names the held-out ones)")
         root = Path(man['root'])
-    elif cfg.dataset != 'synthetic' and not root.is_dir():
-        script = dict(kitti='prepare_kitti_raw.py', kitti_odom='prepare_kitti_odometry.py', cityscapes='prepare_cityscapes.py')[cfg.dataset]
-        raise FileNotFoundError(f"dataset folder {root} does not exist; prepare it with `python data_scripts/{script} --help` "
-                                f"or pass -p data_path PATH")
+    else: check_data_folder(cfg)
     if cfg.dataset == 'kitti':                            # data_path: prepare_kitti_raw.py's --out, or the raw root itself
         raw = root / 'kitti_raw' if (root / 'kitti_raw').is_dir() else root
         cands = [Path(cfg.split)] if cfg.split else [b / 'splits' / 'eigen_zhou' / 'train_files.txt' for b in (root, raw.parent)]
@@ -543,6 +549,7 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
     if info.is_main: check_resume(cfg, last)                   # rank 0 owns the run folder (others may not see it)
     if cfg.init_from and info.is_main and not (cfg.resume and last.exists()):
         read_checkpoint(cfg.init_from)                         # a missing or bad init_from fails now, not after the data
+    if info.is_main: check_data_folder(cfg)                    # and a missing data folder, before the run folder is made
     if not cfg.dry_run and info.is_main:                       # room for the checkpoints still to be written
         check_checkpoint_space(out, architecture(cfg), max(cfg.epochs - len(list(out.glob('checkpoints/epoch_*.pt'))), 0))
     if info.is_main: out.mkdir(parents=True, exist_ok=True)
@@ -745,6 +752,7 @@ def main(argv: list | None = None) -> int:
                     help='one setting, as papermill -p (JSON values parse: 4, 1e-4, True, "[0,-1,1]")')
     ap.add_argument('--max-steps', type=int, default=None, help=argparse.SUPPRESS)     # tests: stop after N steps
     a = ap.parse_args(argv)
+    if a.max_steps is not None and a.max_steps < 1: ap.error(f"--max-steps must be >= 1 (omit it for no limit), got {a.max_steps}")
     try:
         params = read_params_file(a.config) if a.config else {}
         params.update({k: parse_param(v) for k, v in a.param})
@@ -755,7 +763,9 @@ def main(argv: list | None = None) -> int:
         except RuntimeError as e: print(f"depthpose-train: error: {e}", file=sys.stderr); return 1
         return 0
     from torch.distributed.elastic.multiprocessing.errors import record     # torchrun's report shows a rank's error
-    res = record(train)(cfg, a.max_steps)
+    try: res = record(train)(cfg, a.max_steps)
+    except (ValueError, OSError) as e:       # what the run cannot use (data not there, a missing init_from, a full disk): one line
+        print(f"depthpose-train: error: {' '.join(str(e).split())}", file=sys.stderr); return 2
     if torch.distributed.is_initialized(): torch.distributed.destroy_process_group()
     if distributed.process_info().is_main and 'final' in res:
         m = res['final'].get('mean', {})

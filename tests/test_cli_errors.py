@@ -1,0 +1,128 @@
+"""Every console script of settings.ini, given a bad input (a missing file or folder, an unknown option value, a bad
+number): exit status 2 and one line on stderr (argparse's usage lines plus its one error line count as that one line),
+never a traceback. Each case fails before any model work; each runs the script's `main` in its own process."""
+import configparser, os, subprocess, sys
+from pathlib import Path
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def console_scripts() -> dict:
+    "settings.ini's console_scripts: {script name: module name under depthpose_nb}."
+    ini = configparser.ConfigParser(); ini.read(ROOT / 'settings.ini')
+    out = {}
+    for entry in ini['DEFAULT']['console_scripts'].split():
+        name, target = entry.split('=')
+        module, func = target.split(':')
+        assert func == 'main' and module.startswith('depthpose_nb.'), entry
+        out[name] = module.split('.', 1)[1]
+    return out
+
+
+# Each case: (script, arguments, a text stderr must hold, or None). In the arguments, {ckpt} is a small valid checkpoint,
+# {img} a small image, {tmp} the test's own folder (nothing in it unless the case puts it there), {dir} a folder there.
+CASES = [
+    # depthpose-train: the settings are checked before any data or network. Every case names KITTI data that is not there
+    # (TRAIN_SAFE), so that a check that is missing fails on the data, not by rendering the synthetic benchmark and training
+    ('depthpose-train', ['--config', '{tmp}/missing.json'], 'missing.json: no such file'),
+    ('depthpose-train', ['-p', 'ablation', 'fulll'], 'unknown ablation'),
+    ('depthpose-train', ['-p', 'height', 'abc'], "'height'"),
+    ('depthpose-train', ['-p', 'height', '-64'], 'height -64'),
+    ('depthpose-train', ['-p', 'width', '100000'], 'MAX_IMAGE_SIDE'),
+    ('depthpose-train', ['-p', 'batch_size', '0'], 'batch_size'),
+    ('depthpose-train', ['-p', 'precision', 'fp8'], 'precision'),
+    ('depthpose-train', ['--max-steps', 'abc'], '--max-steps'),
+    ('depthpose-train', ['--max-steps', '-1'], '--max-steps'),
+    ('depthpose-train', ['-p', 'init_from', '{tmp}/none.pt'], 'checkpoint not found'),
+    ('depthpose-train', ['-p', 'data_path', '{tmp}/no_kitti_here'], 'no_kitti_here'),
+    # depthpose-eval
+    ('depthpose-eval', ['--checkpoint', '{tmp}/none.pt', '--dataset', 'synthetic', '--data-path', '{dir}'], 'checkpoint not found'),
+    ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{tmp}/no_data'], 'no_data'),
+    ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'nuscenes', '--data-path', '{dir}'], '--dataset'),
+    ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{dir}', '--align', 'affine'], '--align'),
+    ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{dir}', '--height', 'abc'], '--height'),
+    ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{dir}', '--height', '-64'], 'height -64'),
+    ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{dir}', '--width', '100000'], 'MAX_IMAGE_SIDE'),
+    ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{dir}', '--batch-size', '0'], '--batch-size'),
+    ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{dir}', '--max-images', '-1'], '--max-images'),
+    ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{dir}', '--num-workers', '-1'], '--num-workers'),
+    ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{dir}', '--max-depth', '-80'], 'max_depth'),
+    ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{dir}', '--device', 'tpu'], 'device'),
+    # depthpose-predict
+    ('depthpose-predict', ['{tmp}/missing.png', '--checkpoint', '{ckpt}', '--out', '{tmp}/o'], 'input not found'),
+    ('depthpose-predict', ['{img}', '--checkpoint', '{tmp}/none.pt', '--out', '{tmp}/o'], 'checkpoint not found'),
+    ('depthpose-predict', ['{img}', '--checkpoint', '{ckpt}', '--out', '{tmp}/o', '--height', 'abc'], '--height'),
+    ('depthpose-predict', ['{img}', '--checkpoint', '{ckpt}', '--out', '{tmp}/o', '--height', '-64'], 'height -64'),
+    ('depthpose-predict', ['{img}', '--checkpoint', '{ckpt}', '--out', '{tmp}/o', '--width', '100000'], 'MAX_IMAGE_SIDE'),
+    ('depthpose-predict', ['{img}', '--checkpoint', '{ckpt}', '--out', '{tmp}/o', '--batch-size', '0'], '--batch-size'),
+    ('depthpose-predict', ['{img}', '--checkpoint', '{ckpt}', '--out', '{tmp}/o', '--scale', 'nan'], '--scale'),
+    ('depthpose-predict', ['{img}', '--checkpoint', '{ckpt}', '--out', '{tmp}/o', '--scale', '-1'], '--scale'),
+    ('depthpose-predict', ['{img}', '--checkpoint', '{ckpt}', '--out', '{tmp}/o', '--intrinsics', '500,500'], '--intrinsics'),
+    ('depthpose-predict', ['{img}', '--checkpoint', '{ckpt}', '--out', '{tmp}/o', '--device', 'tpu'], 'device'),
+    ('depthpose-predict', ['{img}', '--checkpoint', '{ckpt}', '--out', '{img}'], str('{img}')),
+    # depthpose-export
+    ('depthpose-export', ['--checkpoint', '{tmp}/none.pt', '--out', '{tmp}/d.onnx'], 'checkpoint not found'),
+    ('depthpose-export', ['--checkpoint', '{ckpt}', '--out', '{tmp}/d.tflite', '--format', 'tflite'], '--format'),
+    ('depthpose-export', ['--checkpoint', '{ckpt}', '--out', '{tmp}/d.pt', '--format', 'torchscript', '--height', 'abc'], '--height'),
+    ('depthpose-export', ['--checkpoint', '{ckpt}', '--out', '{tmp}/d.pt', '--format', 'torchscript', '--height', '-64'], 'height -64'),
+    ('depthpose-export', ['--checkpoint', '{ckpt}', '--out', '{tmp}/d.pt', '--format', 'torchscript', '--width', '100000'], 'MAX_IMAGE_SIDE'),
+    ('depthpose-export', ['--checkpoint', '{ckpt}', '--out', '{dir}', '--format', 'torchscript'], 'is a folder'),
+    ('depthpose-export', ['--checkpoint', '{ckpt}', '--out', '{img}', '--format', 'torchscript'], '--force'),
+    # depthpose-study: nothing trains (no plan in {tmp}; the numbers are checked before the plan is read)
+    ('depthpose-study', ['--results', '{tmp}/no_results', 'status'], 'not found'),
+    ('depthpose-study', ['--results', '{tmp}/no_results', 'train'], 'invalid choice'),
+    ('depthpose-study', ['--results', '{tmp}/no_results', 'run', '--max-runs', 'abc'], '--max-runs'),
+    ('depthpose-study', ['--results', '{tmp}/no_results', 'run', '--max-runs', '-1'], '--max-runs'),
+    ('depthpose-study', ['--results', '{tmp}/no_results', 'run', '--max-runs', '0'], '--max-runs'),
+    # depthpose-fingerprint: no file or number options (--at COMMIT would run git worktree add: left out here)
+    ('depthpose-fingerprint', ['--parts', '--bogus'], 'unrecognized arguments'),
+    ('depthpose-fingerprint', ['--at'], '--at'),
+]
+
+
+TRAIN_SAFE = ['-p', 'dataset', 'kitti', '-p', 'data_path', '{tmp}/no_kitti', '-p', 'out_dir', '{tmp}/run', '-p', 'progress', 'False']
+
+
+def test_every_console_script_has_cases():
+    assert sorted(console_scripts()) == sorted({c[0] for c in CASES})
+
+
+@pytest.fixture(scope='module')
+def inputs(tmp_path_factory):
+    "A small valid checkpoint (64x64) and a small PNG, shared by the cases."
+    import cv2, numpy as np
+    from depthpose_nb import checkpoint, config
+    root = tmp_path_factory.mktemp('cli_inputs')
+    cfg = config.validate(dict(height=64, width=64, progress=False))
+    dn, pn = checkpoint.build_networks(checkpoint.architecture(cfg))
+    ckpt = checkpoint.save_checkpoint(root / 'last.pt', cfg, dn, pn)
+    img = root / 'frame.png'; cv2.imwrite(str(img), np.zeros((64, 64, 3), np.uint8))
+    return dict(ckpt=str(ckpt), img=str(img))
+
+
+def is_one_error_line(err: str, prog: str) -> bool:
+    """One non-empty line, or argparse's form: 'usage: ...' (with its indented continuation lines), then 'PROG: error: ...'
+    (PROG with its subcommand for a subcommand's own arguments, e.g. 'depthpose-study run: error: ...')."""
+    lines = err.splitlines()
+    if not err.endswith('\n') or 'Traceback' in err or not lines: return False
+    if lines[0].startswith('usage:'):
+        head, _, msg = lines[-1].partition(': error: ')
+        return all(l.startswith(' ') for l in lines[1:-1]) and head.split(' ')[0] == prog and bool(msg.strip())
+    return len(lines) == 1 and bool(lines[0].strip())
+
+
+@pytest.mark.parametrize('script,args,needle', CASES, ids=[f"{c[0]}:{' '.join(c[1])}" for c in CASES])
+def test_a_bad_input_is_exit_2_and_one_line(script, args, needle, inputs, tmp_path):
+    module = console_scripts()[script]
+    (tmp_path / 'folder').mkdir()
+    fill = lambda s: s.format(tmp=tmp_path, dir=tmp_path / 'folder', **inputs)
+    argv = [fill(a) for a in (TRAIN_SAFE + args if script == 'depthpose-train' else args)]
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code = f'import sys; from depthpose_nb.{module} import main; sys.exit(main(sys.argv[1:]))'
+    env = {**os.environ, 'PYTHONPATH': str(ROOT), 'OMP_NUM_THREADS': '1', 'CUDA_VISIBLE_DEVICES': ''}
+    r = subprocess.run([sys.executable, '-c', code, *argv], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
+    assert r.returncode == 2, (r.returncode, r.stderr[-3000:])
+    assert is_one_error_line(r.stderr, script), r.stderr[-3000:]
+    assert fill(needle) in r.stderr, (fill(needle), r.stderr)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before               # nothing written where it was refused
