@@ -12,7 +12,7 @@ from .config import TrainConfig, data_root
 from .data import OdometrySnippets
 
 # %% auto #0
-__all__ = ['ODOM_TRAIN', 'benchmark_settings', 'prepare_data']
+__all__ = ['ODOM_TRAIN', 'benchmark_settings', 'check_data_folder', 'prepare_data']
 
 # %% ../nbs/32_datasets.ipynb #b744cc50
 def benchmark_settings(cfg: TrainConfig) -> dict:
@@ -30,6 +30,14 @@ def _named_tests(wanted, there: list, root) -> list:
                          f"{', '.join(there) or 'none'}; pass -p test_sequences with those names")
     return list(wanted)
 
+def check_data_folder(cfg: TrainConfig):
+    "Helper: FileNotFoundError unless `cfg.data_path` is a folder, for the datasets that are prepared beforehand (kitti, kitti_odom, cityscapes)."
+    root = Path(cfg.data_path)
+    if cfg.dataset not in ('synthetic', 'folder') and not root.is_dir():      # synthetic: rendered when missing; folder: its own check
+        script = dict(kitti='prepare_kitti_raw.py', kitti_odom='prepare_kitti_odometry.py', cityscapes='prepare_cityscapes.py')[cfg.dataset]
+        raise FileNotFoundError(f"dataset folder {root} does not exist; prepare it with `python data_scripts/{script} --help` "
+                                f"or pass -p data_path PATH")
+
 def prepare_data(cfg: TrainConfig):
     """Helper: (train dataset, {test sequence: dataset}) for `cfg`. synthetic: renders the benchmark when missing;
     kitti: KITTI raw with the Eigen-Zhou split (no in-loop test set: evaluate with `depthpose-eval`);
@@ -46,10 +54,7 @@ def prepare_data(cfg: TrainConfig):
             raise ValueError(f"every sequence of {root} ({', '.join(names)}) is a test sequence; leave one to train on "
                              "(-p test_sequences names the held-out ones)")
         root = Path(man['root'])
-    elif cfg.dataset != 'synthetic' and not root.is_dir():
-        script = dict(kitti='prepare_kitti_raw.py', kitti_odom='prepare_kitti_odometry.py', cityscapes='prepare_cityscapes.py')[cfg.dataset]
-        raise FileNotFoundError(f"dataset folder {root} does not exist; prepare it with `python data_scripts/{script} --help` "
-                                f"or pass -p data_path PATH")
+    else: check_data_folder(cfg)
     if cfg.dataset == 'kitti':                            # data_path: prepare_kitti_raw.py's --out, or the raw root itself
         raw = root / 'kitti_raw' if (root / 'kitti_raw').is_dir() else root
         cands = [Path(cfg.split)] if cfg.split else [b / 'splits' / 'eigen_zhou' / 'train_files.txt' for b in (root, raw.parent)]

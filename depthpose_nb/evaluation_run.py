@@ -140,6 +140,7 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
     if dataset is not None:
         check_dataset(dataset)
         if data_path is None: raise ValueError(f"dataset {dataset!r} needs its folder: pass --data-path DIR")
+    networks.check_given_sides(height, width)                      # the sizes given, before the checkpoint is read
     dev = resolve_device(device)
     depth_net, pose_net, meta = load_models(checkpoint, dev)
     run, frames, own = meta['config'] or {}, 0, dataset is None

@@ -47,6 +47,7 @@ def main(argv: list | None = None) -> int:
                     help='one setting, as papermill -p (JSON values parse: 4, 1e-4, True, "[0,-1,1]")')
     ap.add_argument('--max-steps', type=int, default=None, help=argparse.SUPPRESS)     # tests: stop after N steps
     a = ap.parse_args(argv)
+    if a.max_steps is not None and a.max_steps < 1: ap.error(f"--max-steps must be >= 1 (omit it for no limit), got {a.max_steps}")
     try:
         params = read_params_file(a.config) if a.config else {}
         params.update({k: parse_param(v) for k, v in a.param})
@@ -57,7 +58,9 @@ def main(argv: list | None = None) -> int:
         except RuntimeError as e: print(f"depthpose-train: error: {e}", file=sys.stderr); return 1
         return 0
     from torch.distributed.elastic.multiprocessing.errors import record     # torchrun's report shows a rank's error
-    res = record(train)(cfg, a.max_steps)
+    try: res = record(train)(cfg, a.max_steps)
+    except (ValueError, OSError) as e:       # what the run cannot use (data not there, a missing init_from, a full disk): one line
+        print(f"depthpose-train: error: {' '.join(str(e).split())}", file=sys.stderr); return 2
     if torch.distributed.is_initialized(): torch.distributed.destroy_process_group()
     if distributed.process_info().is_main and 'final' in res:
         m = res['final'].get('mean', {})

@@ -17,7 +17,7 @@ from .data import atomic_write
 from .monitor import RunMonitor, epoch_line, progress_interval
 from .runfolder import (InterruptedAgain, StoppedBySignal, check_not_a_link, check_out_dir, check_resume, run_lock,
                                     stop_on_signals, trim_log)
-from .datasets import ODOM_TRAIN, benchmark_settings, prepare_data   # training.prepare_data, as before
+from .datasets import ODOM_TRAIN, benchmark_settings, check_data_folder, prepare_data   # training.prepare_data, as before
 from .protocols import evaluate_sequences
 from .losses import loss_spec, compute_terms, combine, objective_names, check_finite, DivergenceError
 from .config import (ABLATIONS, get_ablation, SCHEDULES, PRECISIONS, TrainConfig, validate, SMOKE, smoke_config,
@@ -301,6 +301,7 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
     if info.is_main: check_resume(cfg, last)                   # rank 0 owns the run folder (others may not see it)
     if cfg.init_from and info.is_main and not (cfg.resume and last.exists()):
         read_checkpoint(cfg.init_from)                         # a missing or bad init_from fails now, not after the data
+    if info.is_main: check_data_folder(cfg)                    # and a missing data folder, before the run folder is made
     if not cfg.dry_run and info.is_main:                       # room for the checkpoints still to be written
         check_checkpoint_space(out, architecture(cfg), max(cfg.epochs - len(list(out.glob('checkpoints/epoch_*.pt'))), 0))
     if info.is_main: out.mkdir(parents=True, exist_ok=True)
