@@ -4,7 +4,7 @@
 
 # %% ../nbs/10_config.ipynb #bdeacb32
 from __future__ import annotations
-import dataclasses, difflib, math
+import ast, dataclasses, difflib, functools, inspect, io, math, textwrap, tokenize
 from pathlib import Path
 from dataclasses import dataclass, field, asdict
 import torch
@@ -13,8 +13,8 @@ from . import networks
 
 # %% auto #0
 __all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'PRECISIONS', 'LR_SCALINGS', 'COMPILE_BACKENDS', 'FLOAT_RANGES',
-           'SMOKE', 'OPTIONAL_FIELDS', 'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'validate',
-           'smoke_config', 'data_root', 'policy_of', 'resolve_device', 'config_from_params']
+           'SMOKE', 'OPTIONAL_FIELDS', 'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'close_names',
+           'validate', 'smoke_config', 'data_root', 'policy_of', 'resolve_device', 'config_from_params', 'field_docs']
 
 # %% ../nbs/10_config.ipynb #5308158f
 @dataclass(frozen=True)
@@ -69,33 +69,34 @@ SCHEDULES = ('step', 'k_steps', 'epoch')
 
 @dataclass
 class TrainConfig:
-    "Helper: every setting of a training run (types are checked by `validate`)."
-    ablation: str = 'full'
-    dataset: str = 'synthetic'
-    data_path: str = 'data/synthetic'
-    height: int = 96
-    width: int = 320
-    epochs: int = 5
-    batch_size: int = 4
-    lr: float = 1e-4
+    """Helper: every setting of a training run (types are checked by `validate`). The comment ending a field's line is
+    its one-line description (`field_docs`: `depthpose-train --help` shows it)."""
+    ablation: str = 'full'               # Table III preset: baseline, baseline_alt, l3d, l3d_log, ep, l3d_log_ep, l3d_log_ep_lr, l3d_log_ep_lr_sub, full (the paper)
+    dataset: str = 'synthetic'           # 'synthetic' (the embedded benchmark, rendered on first use) | 'kitti' | 'kitti_odom' | 'cityscapes' | 'folder' (your videos)
+    data_path: str = 'data/synthetic'    # dataset root, relative to the working directory (folder: the folder of videos or image folders)
+    height: int = 96                     # network input height in pixels, a multiple of 32 (the paper: 192)
+    width: int = 320                     # network input width in pixels, a multiple of 32 (the paper: 640)
+    epochs: int = 5                      # training epochs, each of steps_per_epoch steps
+    batch_size: int = 4                  # snippets per step and process (the paper: 4)
+    lr: float = 1e-4                     # Adam's learning rate (the paper: 1e-4)
     lr_step_epochs: int = 10             # lr halved every 10 epochs (paper)
-    lr_gamma: float = 0.5
+    lr_gamma: float = 0.5                # factor applied to lr every lr_step_epochs
     device: str = 'auto'                 # 'auto' = CUDA when present, else CPU
-    seed: int = 0
-    smoke: bool = False
-    out_dir: str = 'runs/default'
-    num_workers: int = 0
+    seed: int = 0                        # seeds data order, augmentation, initialisation and sampling
+    smoke: bool = False                  # True: the quick smoke run (a tiny benchmark, the settings of SMOKE; minutes on a CPU)
+    out_dir: str = 'runs/default'        # run folder: config, metrics, checkpoints, logs
+    num_workers: int = 0                 # DataLoader worker processes (0: load in the training process)
     steps_per_epoch: int = 110           # 0 = a full pass over the training snippets (the paper's epochs)
     train_sequences: tuple = ()          # () = every training sequence the dataset has
-    test_sequences: tuple = ('09', '10')
-    frame_ids: tuple = (0, -1, 1)
-    num_scales: int = 4
-    min_depth: float = 0.1
-    max_depth: float = 100.
-    depth_layers: int = 18
+    test_sequences: tuple = ('09', '10') # sequences of the in-loop test (synthetic, kitti_odom; folder: held out, no ground truth)
+    frame_ids: tuple = (0, -1, 1)        # a snippet's frames as offsets: the target 0 first, then the sources
+    num_scales: int = 4                  # decoder scales in L_ph and L_s (1 to 4)
+    min_depth: float = 0.1               # smallest depth of the disparity-to-depth map (m)
+    max_depth: float = 100.              # largest depth of the disparity-to-depth map (m)
+    depth_layers: int = 18               # layers of the depth network's ResNet encoder: 18, 34, 50, 101 or 152
     pose_net: str = 'cnn'                # 'cnn' (paper) | 'resnet' (Monodepth2)
     weights: str | None = None           # None | 'imagenet' | path to a torchvision ResNet state dict
-    augment: bool = True
+    augment: bool = True                 # colour jitter and flips on the training snippets
     policy: str | None = None            # None = the ablation's policy
     alternate_schedule: str = 'step'     # 'step': alternate every step | 'k_steps' | 'epoch'
     alternate_every: int = 1             # k for 'k_steps'
@@ -105,28 +106,28 @@ class TrainConfig:
     pose_init_gain: float = 1.0          # x the pose head's initial weights (0: the pose net starts at zero motion)
     disp_init_depth: float = 0.0         # > 0: disparity heads' bias set so the untrained net predicts about this depth (m)
     source_depth_grad: bool = True       # Eq. (6) also trains through the source depths (False: detached; biased, see below)
-    l3d_norm: str = 'l1'
-    icp_iters: int = 2
-    icp_radius: int = 2
+    l3d_norm: str = 'l1'                 # 'l1' | 'l2' on the residual of Eq. (6)
+    icp_iters: int = 2                   # ICP iterations (Eq. 9)
+    icp_radius: int = 2                  # ICP's correspondence search radius (pixels)
     icp_subsample: int = 2               # ICP's pose-update iterations use every k-th target pixel; the final search uses all
-    ep_kind: str = 'point_line'
+    ep_kind: str = 'point_line'          # epipolar distance of Eq. (14): 'point_line' | 'symmetric' | 'sampson' | 'algebraic'
     epipolar_pairs: str = 'reprojection' # E of Eq. (11) from p_s' ('reprojection': the paper as written) or ICP's p_s'' ('icp')
     lowrank_samples: int = 2000          # pairs sampled for Eq. (12)/(13); 0 = all valid pixels
-    sub_lambda: float = 0.05
-    weights_loss: dict = field(default_factory=lambda: asdict(LossWeights()))
-    eval_max_depth: float = 80.
+    sub_lambda: float = 0.05             # lambda of the subspace term, Eq. (13)
+    weights_loss: dict = field(default_factory=lambda: asdict(LossWeights())) # loss weights of Eq. (15)-(16) (LossWeights); a dict of some overrides, e.g. {"l3d": 0.01}
+    eval_max_depth: float = 80.          # depth cap of the evaluation (m)
     eval_every: int = 1                  # evaluate on the test sequences every k epochs
     eval_frames: int = 0                 # 0 = every test frame
     eval_untrained: bool = True          # also evaluate the initial networks (history entry epoch 0)
-    ckpt_every_steps: int = 200
-    resume: bool = True
+    ckpt_every_steps: int = 200          # also checkpoint every N steps (0: at the end of each epoch only)
+    resume: bool = True                  # continue from out_dir/checkpoints/last.pt when it exists
     dry_run: bool = False                # validate data + config and time a few steps; no training, no checkpoints
     init_from: str | None = None         # checkpoint whose weights start the run (e.g. Cityscapes pre-training: CS+K)
     split: str | None = None             # kitti: training split list (default DATA/splits/eigen_zhou/train_files.txt)
     img_ext: str = '.png'                # kitti: '.png' or '.jpg' (after data_scripts/prepare_kitti_raw.py --jpeg)
     intrinsics: str | None = None        # folder: 'fx,fy,cx,cy' (pixels of the videos' frames) or a KITTI calib file; None: KITTI's normalised
     static_threshold: float = 0.02       # folder: keep a frame that differs from the last kept one by >= this (mean grey level in [0, 1])
-    progress: bool = True
+    progress: bool = True                # progress bars and per-epoch lines on the console
     tensorboard: bool = True             # TensorBoard event files in out_dir/tensorboard (losses, lr, step time, test metrics, depth maps)
     log_every: int = 10                  # log.jsonl: one line (every term, motion_depth_stats) every N steps
     channels_last: bool = True           # networks in channels-last memory layout (the same function; faster convolutions on CPU)
@@ -166,15 +167,31 @@ def _check_range(name: str, v: float, lo: float, hi: float, lo_in: bool, hi_in: 
         span = f"{'[' if lo_in else '('}{lo:g}, {hi:g}{']' if hi_in else ')'}"
         raise ValueError(f"{name} must lie in {span} (a finite number), got {v!r}")
 
+def close_names(name: str, names) -> list:
+    """Helper: the names of `names` nearest to `name`, best first: `difflib`'s close matches (at most 3) that score within
+    0.1 of the best one, compared lower-case with '-' as '_'."""
+    key = lambda s: s.lower().replace('-', '_')
+    by_key = {key(n): n for n in names}
+    score = lambda k: difflib.SequenceMatcher(None, key(name), k).ratio()
+    near = difflib.get_close_matches(key(name), by_key, n=3)
+    return [by_key[k] for k in near if score(k) >= score(near[0]) - 0.1]
+
+def _unknown_names(unknown: list, known: list) -> str:
+    """Helper: the one-line message for setting names that are no field: each with its nearest valid names, and the list
+    of every valid name only where one has none near."""
+    near = {u: close_names(u, known) for u in unknown}
+    said = lambda names: ' or '.join(map(repr, names))
+    if len(unknown) == 1 and near[unknown[0]]: return f"unknown setting {unknown[0]!r}; did you mean {said(near[unknown[0]])}?"
+    each = ', '.join(f"{u!r} (did you mean {said(near[u])}?)" if near[u] else repr(u) for u in unknown)
+    msg = f"unknown setting{'s' if len(unknown) > 1 else ''} {each}"
+    return msg if all(near.values()) else f"{msg}; valid settings: {', '.join(known)}"
+
 def validate(cfg: TrainConfig | dict) -> TrainConfig:
     "Helper: a checked copy of `cfg` (a `TrainConfig` or a dict of its fields); errors say what is valid."
     if isinstance(cfg, TrainConfig): cfg = asdict(cfg)
     known = {f.name: f for f in dataclasses.fields(TrainConfig)}
-    unknown = sorted(set(cfg) - set(known))
-    if unknown:
-        close = [m for u in unknown for m in difflib.get_close_matches(u, known, n=1)]
-        hint = f" (did you mean {', '.join(repr(m) for m in close)}?)" if close else ''
-        raise ValueError(f"unknown parameter(s) {unknown}{hint}; valid parameters: {', '.join(known)}")
+    unknown = [k for k in cfg if k not in known]
+    if unknown: raise ValueError(_unknown_names(unknown, list(known)))
     types = {'str | None': None, 'str': str, 'int': int, 'float': float, 'bool': bool, 'tuple': tuple, 'dict': dict}
     out = {}
     for name, value in cfg.items():
@@ -262,3 +279,17 @@ def config_from_params(params: dict) -> TrainConfig:
     Unknown names and bad values fail as in `validate`."""
     cfg = validate({k: None if k in OPTIONAL_FIELDS and v == '' else v for k, v in params.items()})
     return smoke_config(cfg) if cfg.smoke else cfg
+
+# %% ../nbs/10_config.ipynb #c172ac19
+@functools.cache
+def field_docs(cls: type | None = None) -> dict:
+    """The one-line description of each field of dataclass `cls` (default `TrainConfig`), field name -> text: the
+    `# comment` that ends the field's line in the class's source (read once). {} where that source is not there."""
+    cls = cls or TrainConfig
+    try: text = textwrap.dedent(inspect.getsource(cls))
+    except (OSError, TypeError): return {}
+    comments = {t.start[0]: t.string.lstrip('#').strip()
+                for t in tokenize.generate_tokens(io.StringIO(text).readline) if t.type == tokenize.COMMENT}
+    body = next(n for n in ast.parse(text).body if isinstance(n, ast.ClassDef)).body
+    return {n.target.id: comments[n.end_lineno] for n in body
+            if isinstance(n, ast.AnnAssign) and isinstance(n.target, ast.Name) and n.end_lineno in comments}

@@ -36,6 +36,13 @@ CASES = [
     ('depthpose-train', ['--max-steps', '-1'], '--max-steps'),
     ('depthpose-train', ['-p', 'init_from', '{tmp}/none.pt'], 'checkpoint not found'),
     ('depthpose-train', ['-p', 'data_path', '{tmp}/no_kitti_here'], 'no_kitti_here'),
+    # a misspelt name, after -p or as a flag, names the nearest valid ones; a flag's value is read as -p reads it
+    ('depthpose-train', ['-p', 'batchsize', '4'], "unknown setting 'batchsize'; did you mean 'batch_size'?"),
+    ('depthpose-train', ['-p', 'ablaton', 'full'], "unknown setting 'ablaton'; did you mean 'ablation'?"),
+    ('depthpose-train', ['--bach-size', '4'], "unrecognized option '--bach-size'; did you mean '--batch-size'?"),
+    ('depthpose-train', ['--batch_size', '0'], 'batch_size must be >= 1'),
+    ('depthpose-train', ['--height', '-64'], 'height -64 ->'),
+    ('depthpose-train', ['--smoke', 'maybe'], "'smoke' must be of type bool"),
     # depthpose-eval
     ('depthpose-eval', ['--checkpoint', '{tmp}/none.pt', '--dataset', 'synthetic', '--data-path', '{dir}'], 'checkpoint not found'),
     ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{tmp}/no_data'], 'no_data'),

@@ -70,5 +70,5 @@ def test_papermill_parses_every_parameter():
 def test_a_misspelt_parameter_fails_naming_the_closest(tmp_path):
     r = run_pm(tmp_path, ('heigth', 128), ('smoke', True), ('out_dir', tmp_path / 'run'))
     assert r.returncode != 0
-    assert "unknown parameter(s) ['heigth']" in r.stderr + r.stdout and "did you mean 'height'" in r.stderr + r.stdout, r.stderr[-3000:]
+    assert "unknown setting 'heigth'; did you mean 'height'?" in r.stderr + r.stdout, r.stderr[-3000:]
     assert not (tmp_path / 'run').exists()                                   # before any work
