@@ -164,8 +164,9 @@ def main(argv=None):
     for name, v in res['entries'].items():
         v['relative_to_monodepth2'] = v['median_s'] / base['median_s']
         v['ratio_per_round'] = ratio_per_round(v['per_round_s'], base['per_round_s'])
+    res['command'] = command_markdown(this_command('benchmarks/monodepth2_step.py'))
     out = Path(a.out); out.parent.mkdir(parents=True, exist_ok=True); out.write_text(json.dumps(res, indent=1))
-    out.with_suffix('.md').write_text(markdown(res, command_markdown(this_command('benchmarks/monodepth2_step.py'))))
+    out.with_suffix('.md').write_text(markdown(res, res['command']))
     print(f"wrote {out} and {out.with_suffix('.md')}")
 
 
@@ -178,7 +179,11 @@ def markdown(res: dict, command: str) -> str:
              f"{m['processor'] or m['platform']}; monodepth2 at {res['settings'].get('monodepth2_commit', 'unknown')}). Median seconds per training step, monodepth2's own step and our presets "
              "taking turns in rounds (A B C, C B A, ...); an alternating preset: the mean of its median depth and pose step. "
              "x monodepth2: the ratio of the medians; per round: the mean of each round's ratio ± its 95 % half-width over "
-             "the rounds (Student's t).", '',
+             "the rounds (Student's t). Read with: an alternating preset's step trains one network, monodepth2's both, so "
+             "`full` per update of both networks is its depth step + pose step against one monodepth2 step; `baseline` has "
+             "the paper's pose CNN, and `baseline:pose_net=resnet` is the like-for-like architecture (monodepth2's separate "
+             "ResNet-18 pose encoder); our runs are channels-last (TrainConfig.channels_last), monodepth2's NCHW as its code "
+             "is; with few rounds the per-round intervals are wide.", '',
              '| step | s/step | depth step | pose step | x monodepth2 | x monodepth2 per round |', '|---|---|---|---|---|---|']
     for name, r in res['entries'].items():
         lines.append(f"| `{name}` | {f(r['median_s'])} | {f(r.get('median_depth_step_s'))} | {f(r.get('median_pose_step_s'))} | "
