@@ -11,8 +11,8 @@ import torch
 from . import networks
 
 # %% auto #0
-__all__ = ['MONODEPTH2_REQUIRED', 'MONODEPTH2_POSE', 'MONODEPTH2_EXTRA_KEYS', 'POSE_DECODER_NAMES', 'is_monodepth2_folder',
-           'depth_decoder_key', 'pose_decoder_key', 'resnet_layers', 'read_monodepth2_folder']
+__all__ = ['MONODEPTH2_REQUIRED', 'MONODEPTH2_POSE', 'MONODEPTH2_EXTRA_KEYS', 'POSE_DECODER_NAMES', 'POSE_FILE_KEYS',
+           'is_monodepth2_folder', 'depth_decoder_key', 'pose_decoder_key', 'resnet_layers', 'read_monodepth2_folder']
 
 # %% ../nbs/22_monodepth2.ipynb #cfc0794c
 MONODEPTH2_REQUIRED = ('encoder.pth', 'depth.pth')       # a monodepth2 model folder; pose_encoder.pth, pose.pth optional
@@ -36,6 +36,7 @@ def depth_decoder_key(key: str) -> str:
                      "decoder.10-13.conv.*: the DepthDecoder of monodepth2 with scales 0-3)")
 
 POSE_DECODER_NAMES = {'0': 'squeeze', '1': 'conv1', '2': 'conv2', '3': 'pose_head'}
+POSE_FILE_KEYS = tuple(f'net.{n}.{p}' for n in POSE_DECODER_NAMES for p in ('weight', 'bias'))   # every key of pose.pth
 
 def pose_decoder_key(key: str) -> str:
     "Helper: a key of monodepth2's `pose.pth` (`net.N.P`, N = 0-3) -> the key of `networks.PoseNet('resnet')`."
@@ -52,6 +53,11 @@ def _load(path) -> dict:
                          f"{type(e).__name__}: {str(e)[:160]}); it is corrupt or not a state dict") from None
     if not isinstance(sd, dict): raise ValueError(f"{path} holds a {type(sd).__name__}, not a monodepth2 state dict")
     return sd
+
+def _plain(v):
+    "Helper: a size monodepth2 stored (an int, or a one-element tensor, or a whole float) as an int; anything else as it is."
+    if torch.is_tensor(v) and v.numel() == 1: v = v.item()
+    return int(v) if isinstance(v, float) and v.is_integer() else v
 
 def _float32(sd: dict) -> dict:
     return {k: v.float() if torch.is_tensor(v) and v.is_floating_point() else v for k, v in sd.items()}
@@ -72,11 +78,11 @@ def _encoder_state(sd: dict, prefix: str) -> dict:
             if k.startswith('encoder.') and not k.startswith('encoder.fc.') and k not in MONODEPTH2_EXTRA_KEYS}
 
 def read_monodepth2_folder(path) -> dict:
-    """A monodepth2 model folder `path` -> a checkpoint dict of this package (`checkpoint.CKPT_FORMAT`): architecture
+    """A monodepth2 model folder `path` -> the contents of a checkpoint of this package, less its `format` (which
+    `checkpoint.read_checkpoint`, the one reader, adds): architecture
     (ResNet depth of `encoder.pth`, pose_net 'resnet', 4 scales), config (height / width from `encoder.pth`, the depth range
     0.1-100 m of monodepth2's `disp_to_depth`), `depth_net` and `pose_net` state dicts (float32; `pose_net` None without
     `pose_encoder.pth` and `pose.pth`), `source` 'monodepth2'."""
-    from depthpose_nb.checkpoint import CKPT_FORMAT
     p = Path(path)
     if not is_monodepth2_folder(p):
         missing = [f for f in MONODEPTH2_REQUIRED if not (p / f).is_file()]
@@ -92,13 +98,19 @@ def read_monodepth2_folder(path) -> dict:
                                 "the pose network needs both (or neither, for depth only)")
     if all(have):
         penc, pdec = _float32(_load(p / 'pose_encoder.pth')), _float32(_load(p / 'pose.pth'))
+        lacking = [k for k in POSE_FILE_KEYS if k not in pdec]
+        if lacking:
+            raise ValueError(f"{p / 'pose.pth'} lacks {', '.join(lacking)} of monodepth2's PoseDecoder (it needs "
+                             f"{', '.join(POSE_FILE_KEYS)}): the file is incomplete or was edited. Re-save it from monodepth2 "
+                             "(Trainer.save_model writes them all), or remove pose_encoder.pth and pose.pth to load the depth "
+                             "network alone")
         if resnet_layers(penc) != 18:
             raise ValueError(f"{p / 'pose_encoder.pth'} is a ResNet-{resnet_layers(penc)}; this package's resnet pose network is a ResNet-18")
         pose = {**_encoder_state(penc, 'net.encoder.'), **{pose_decoder_key(k): v for k, v in pdec.items()}}
         for k in ('net.decoder.pose_head.weight', 'net.decoder.pose_head.bias'):
             if pose[k].shape[0] % 6: raise ValueError(f"{p / 'pose.pth'}: net.3 has {pose[k].shape[0]} outputs, not a multiple of 6")
             pose[k] = pose[k][:6]                  # monodepth2 predicts num_frames_to_predict_for transforms; it uses the first
-    hw = {k: int(enc[k]) for k in ('height', 'width') if k in enc}
+    hw = {k: _plain(enc[k]) for k in ('height', 'width') if k in enc}   # checked by the reader (checkpoint.check_recorded_size)
     arch = dict(depth_layers=layers, pose_net='resnet', num_scales=4)
-    return dict(format=CKPT_FORMAT, architecture=arch, depth_net=depth, pose_net=pose, epoch=None, step=None,
+    return dict(architecture=arch, depth_net=depth, pose_net=pose, epoch=None, step=None,
                 config=dict(**hw, min_depth=0.1, max_depth=100., **arch), source='monodepth2')

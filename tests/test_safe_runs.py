@@ -354,3 +354,164 @@ def test_a_checkpoint_with_one_flipped_byte_is_refused_with_its_path(tmp_path):
     path.write_bytes(bytes(data))
     with pytest.raises(ValueError, match=rf"{re.escape(str(path))}.*damaged.*CRC"):
         checkpoint.read_checkpoint(path)
+
+
+# --- depthpose-export: an atomic write, no silent overwrite, one line for every way the output cannot be written ---
+
+@pytest.fixture(scope='module')
+def small_checkpoint(tmp_path_factory):
+    "A 0-step checkpoint at 64x64 (its config records the size), written once for the export tests."
+    cfg = training.validate(dict(height=64, width=64, progress=False))
+    dn, pn = checkpoint.build_networks(checkpoint.architecture(cfg))
+    return checkpoint.save_checkpoint(tmp_path_factory.mktemp('export_ckpt') / 'last.pt', cfg, dn, pn)
+
+
+def _cli(main, argv, capsys):
+    "Run a console script's `main(argv)` in this process: (exit status, stdout, stderr)."
+    try: code = main(argv)
+    except SystemExit as e: code = e.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def _one_line_error(code, err, *needles):
+    assert code == 2 and err.count('\n') == 1 and err.endswith('\n') and 'Traceback' not in err, (code, err)
+    for s in needles: assert s in err, (s, err)
+
+
+def _export_argv(ckpt, out, *more):
+    return ['--checkpoint', str(ckpt), '--format', 'torchscript', '--out', str(out), *more]
+
+
+def test_export_refuses_to_overwrite_without_force(tmp_path, small_checkpoint, capsys):
+    from depthpose_nb import export
+    out = tmp_path / 'depth.pt'
+    assert _cli(export.main, _export_argv(small_checkpoint, out), capsys)[0] == 0
+    out.write_bytes(b'an earlier export'); before = out.read_bytes()
+    code, _, err = _cli(export.main, _export_argv(small_checkpoint, out), capsys)
+    _one_line_error(code, err, str(out), '--force')
+    assert out.read_bytes() == before
+    assert _cli(export.main, _export_argv(small_checkpoint, out, '--force'), capsys)[0] == 0
+    assert out.read_bytes() != before and sorted(p.name for p in tmp_path.iterdir()) == ['depth.pt']
+    torch.jit.load(str(out))
+
+
+@pytest.mark.parametrize('error', [OSError(28, 'No space left on device'), PermissionError(13, 'Permission denied'),
+                                   RuntimeError('[enforce fail at inline_container.cc:626] . unexpected pos 1536 vs 1430')])
+def test_a_failed_export_keeps_the_earlier_file_and_leaves_no_temporary(tmp_path, small_checkpoint, capsys, monkeypatch, error):
+    "a write that fails half way (a full disk, a permission, torch's 'unexpected pos') keeps the file there, leaves no temp file"
+    from depthpose_nb import export
+    out = tmp_path / 'depth.pt'
+    out.write_bytes(b'an earlier export'); before = out.read_bytes()
+    def failing(module, example, fmt, path, *a, **k):
+        Path(path).write_bytes(b'PK\x03\x04 partial'); raise error
+    monkeypatch.setattr(export, '_save', failing)
+    code, _, err = _cli(export.main, _export_argv(small_checkpoint, out, '--force', '--pose'), capsys)
+    _one_line_error(code, err, str(out))
+    assert out.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ['depth.pt']
+
+
+def test_export_out_that_is_a_folder_is_one_line(tmp_path, small_checkpoint, capsys):
+    from depthpose_nb import export
+    folder = tmp_path / 'exports'; folder.mkdir(); (folder / 'keep.txt').write_text('mine')
+    code, _, err = _cli(export.main, _export_argv(small_checkpoint, folder, '--force'), capsys)
+    _one_line_error(code, err, str(folder), 'is a folder')
+    assert sorted(p.name for p in folder.iterdir()) == ['keep.txt']
+
+
+def test_export_into_a_read_only_folder_is_one_line(tmp_path, small_checkpoint, capsys):
+    import os, stat
+    from depthpose_nb import export
+    ro = tmp_path / 'ro'; ro.mkdir(); ro.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    try:
+        if os.access(ro, os.W_OK): pytest.skip('chmod does not stop this user from writing (root): see the PermissionError case above')
+        code, _, err = _cli(export.main, _export_argv(small_checkpoint, ro / 'depth.pt'), capsys)
+        _one_line_error(code, err, str(ro))
+        assert not list(ro.iterdir())
+    finally: ro.chmod(stat.S_IRWXU)
+
+
+def test_export_onto_a_full_disk_fails_before_writing(tmp_path, small_checkpoint, capsys, monkeypatch):
+    import shutil
+    from depthpose_nb import export
+    real = shutil.disk_usage
+    monkeypatch.setattr(shutil, 'disk_usage', lambda p: real(p)._replace(free=1_000_000))
+    out = tmp_path / 'depth.pt'
+    code, _, err = _cli(export.main, _export_argv(small_checkpoint, out, '--pose'), capsys)
+    _one_line_error(code, err, 'not enough disk space', str(tmp_path), '1.0 MB free')
+    assert not list(tmp_path.iterdir())
+
+
+# --- an image size recorded in a checkpoint (or a run's config.json, or a monodepth2 encoder.pth) is checked on reading ---
+
+BAD_SIDES = [('height', 'abc'), ('width', '640'), ('height', 0), ('width', -64), ('height', 10**9), ('width', 100),
+             ('height', 192.5), ('width', True), ('height', [192])]
+
+
+def _checkpoint_at(path):
+    cfg = training.validate(dict(height=64, width=64, progress=False))
+    dn, pn = checkpoint.build_networks(checkpoint.architecture(cfg))
+    return checkpoint.save_checkpoint(path, cfg, dn, pn)
+
+
+@pytest.mark.parametrize('field,value', BAD_SIDES)
+def test_a_checkpoint_recording_a_bad_image_size_is_refused_by_the_reader(tmp_path, field, value):
+    "not a TypeError or cv2.error at the first resize: the reader names the file and the field"
+    path = _checkpoint_at(tmp_path / 'last.pt')
+    state = torch.load(path, weights_only=True); state['config'][field] = value; torch.save(state, path)
+    want = rf"checkpoint {re.escape(str(path))}: .*{field}={re.escape(repr(value))}"
+    with pytest.raises(ValueError, match=want): checkpoint.read_checkpoint(path)
+    with pytest.raises(ValueError, match=want): checkpoint.load_models(path)
+
+
+def test_a_run_config_recording_a_bad_image_size_is_refused(tmp_path):
+    "a checkpoint without its own config takes RUN/config.json's size: that one is checked too, naming config.json"
+    path = _checkpoint_at(tmp_path / 'run' / 'checkpoints' / 'epoch_01.pt')
+    state = torch.load(path, weights_only=True); state.pop('config'); torch.save(state, path)
+    rec = tmp_path / 'run' / 'config.json'
+    rec.write_text(json.dumps(dict(config={**training.asdict(training.TrainConfig()), 'width': 10**9})))
+    with pytest.raises(ValueError, match=rf"{re.escape(str(rec))}.*width=1000000000"): checkpoint.load_models(path)
+
+
+def test_a_monodepth2_folder_recording_a_bad_image_size_is_refused(tmp_path):
+    import shutil
+    src = Path('/work/shared/fixtures/monodepth2')
+    if not src.is_dir(): pytest.skip(f'{src} (a monodepth2 folder of random weights) is not on this machine')
+    folder = tmp_path / 'md2'; shutil.copytree(src, folder)
+    for value in (10**9, 'abc', -192):
+        enc = torch.load(folder / 'encoder.pth', weights_only=True); enc['height'] = value; torch.save(enc, folder / 'encoder.pth')
+        with pytest.raises(ValueError, match=rf"{re.escape(str(folder))}.*height={re.escape(repr(value))}"):
+            checkpoint.read_checkpoint(folder)
+
+
+
+@pytest.mark.parametrize('drop', [('net.3.weight',), ('net.3.weight', 'net.3.bias'), ('net.1.bias',)])
+def test_a_monodepth2_pose_file_without_its_decoder_keys_is_named(tmp_path, drop):
+    "a pose.pth missing keys of its PoseDecoder: a ValueError naming the file and the keys (it was a bare KeyError)"
+    import shutil
+    src = Path('/work/shared/fixtures/monodepth2')
+    if not src.is_dir(): pytest.skip(f'{src} (a monodepth2 folder of random weights) is not on this machine')
+    folder = tmp_path / 'md2'; shutil.copytree(src, folder)
+    sd = torch.load(folder / 'pose.pth', weights_only=True)
+    for k in drop: del sd[k]
+    torch.save(sd, folder / 'pose.pth')
+    want = rf"{re.escape(str(folder / 'pose.pth'))} lacks .*{re.escape(', '.join(drop))}.*[Rr]e-save it from monodepth2"
+    with pytest.raises(ValueError, match=want): checkpoint.read_checkpoint(folder)
+    with pytest.raises(ValueError, match=want): checkpoint.load_models(folder)
+
+
+def test_image_sides_have_one_upper_bound_in_config_and_predict(tmp_path, capsys):
+    "TrainConfig and depthpose-predict refuse a side above networks.MAX_IMAGE_SIDE (predict before loading the checkpoint)"
+    import cv2, numpy as np
+    from depthpose_nb import networks, predict
+    big = networks.MAX_IMAGE_SIDE + 32                                   # a multiple of 32: only the bound is wrong
+    assert networks.MAX_IMAGE_SIDE == 8192
+    for field in ('height', 'width'):
+        with pytest.raises(ValueError, match=rf"{field} {big} .*MAX_IMAGE_SIDE = 8192"): training.validate({field: big})
+    assert training.validate(dict(height=8192, width=64)).height == 8192
+    img = tmp_path / 'frame.png'; cv2.imwrite(str(img), np.zeros((64, 64, 3), np.uint8))
+    for field in ('height', 'width'):
+        code, _, err = _cli(predict.main, [str(img), '--checkpoint', str(tmp_path / 'none.pt'), '--out', str(tmp_path / 'o'),
+                                           f'--{field}', str(big)], capsys)
+        _one_line_error(code, err, f'{field} {big}', 'MAX_IMAGE_SIDE = 8192')
+    assert not (tmp_path / 'o').exists()
