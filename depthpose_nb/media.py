@@ -12,10 +12,26 @@ import numpy as np
 from .data import read_calib_file
 
 # %% auto #0
-__all__ = ['IMAGE_EXTS', 'KITTI_NORMALISED_K', 'NO_INTRINSICS', 'list_inputs', 'iter_frames', 'read_intrinsics', 'colorize_depth']
+__all__ = ['IMAGE_EXTS', 'MAX_INPUT_PIXELS', 'KITTI_NORMALISED_K', 'NO_INTRINSICS', 'list_inputs', 'iter_frames',
+           'read_intrinsics', 'colorize_depth']
 
 # %% ../nbs/31_media.ipynb #b81fd51b
 IMAGE_EXTS = ('.png', '.jpg', '.jpeg', '.bmp', '.tif', '.tiff', '.webp', '.ppm', '.pgm')
+MAX_INPUT_PIXELS = 40_000_000      # an input frame larger than this (8K UHD is 33 MP) is refused before it is decoded
+
+def _check_pixels(path, width: int, height: int):
+    "Helper: a clear error unless a `width` x `height` frame of `path` is at most `MAX_INPUT_PIXELS`."
+    if width * height > MAX_INPUT_PIXELS:
+        raise ValueError(f"'{path}' is {width}x{height} = {width * height / 1e6:.0f} MP, more than the {MAX_INPUT_PIXELS / 1e6:.0f} MP "
+                         "a frame may have here (its depth, colouring and outputs are made at full size): downscale it first, "
+                         "e.g. to 1920 pixels wide")
+
+def _image_size(path) -> tuple:
+    "Helper: (width, height) of an image file from its header (nothing decoded); (0, 0) when the header does not say."
+    from PIL import Image, UnidentifiedImageError
+    try:
+        with Image.open(path) as im: return im.size
+    except (OSError, UnidentifiedImageError, Image.DecompressionBombError): return (0, 0)   # decoding says what is wrong
 
 def _video_frames(path):
     """Helper: (frame count or None, fps or None) of a video OpenCV opens and reads one frame from; None if it cannot.
@@ -25,8 +41,9 @@ def _video_frames(path):
     cap = cv2.VideoCapture(str(path))
     try:
         if not cap.isOpened(): return None
-        ok, _ = cap.read()
+        ok, frame = cap.read()
         if not ok: return None
+        _check_pixels(path, frame.shape[1], frame.shape[0])
         n, fps = int(cap.get(cv2.CAP_PROP_FRAME_COUNT)), float(cap.get(cv2.CAP_PROP_FPS))
         return (n if n > 0 else None), (fps if fps > 0 else None)
     finally: cap.release()
@@ -42,8 +59,11 @@ def list_inputs(inputs) -> list:
         if p.is_dir():
             imgs = sorted(q for q in p.iterdir() if q.is_file() and q.suffix.lower() in IMAGE_EXTS)
             if not imgs: raise ValueError(f"folder '{p}' holds no images ({', '.join(IMAGE_EXTS)})")
+            for q in imgs: _check_pixels(q, *_image_size(q))
             out.append(dict(kind='folder', path=p, name=p.name, frames=imgs, fps=None))
-        elif p.suffix.lower() in IMAGE_EXTS: out.append(dict(kind='image', path=p, name=p.stem, frames=[p], fps=None))
+        elif p.suffix.lower() in IMAGE_EXTS:
+            _check_pixels(p, *_image_size(p))
+            out.append(dict(kind='image', path=p, name=p.stem, frames=[p], fps=None))
         else:
             v = _video_frames(p)
             if v is None:
@@ -100,8 +120,13 @@ def read_intrinsics(spec, width: int, height: int, warn: bool = True) -> tuple:
 
 # %% ../nbs/31_media.ipynb #44784253
 def colorize_depth(depth) -> np.ndarray:
-    "Inverse depth `(H, W)` in the magma colormap -> `(H, W, 3)` uint8 RGB, scaled to [0, its 95th percentile]."
+    """Inverse depth `(H, W)` in the magma colormap -> `(H, W, 3)` uint8 RGB, scaled to [0, its 95th percentile]; in float32
+    through the colormap's 256-colour table (as matplotlib indexes it: `floor(256 x)`, 1 into the last colour), so a large
+    frame costs a few bytes per pixel, not the 32 of an RGBA float64 image."""
     import matplotlib
-    disp = 1. / np.maximum(np.asarray(depth, np.float64), 1e-6)
+    disp = 1. / np.maximum(np.asarray(depth, np.float32), np.float32(1e-6))
     vmax = np.percentile(disp, 95)
-    return (matplotlib.colormaps['magma'](np.clip(disp / vmax, 0, 1))[..., :3] * 255).astype(np.uint8)
+    cmap = matplotlib.colormaps['magma']
+    lut = (cmap(np.arange(cmap.N))[:, :3] * 255).astype(np.uint8)
+    idx = np.minimum((np.clip(disp / vmax, 0, 1) * cmap.N).astype(np.int32), cmap.N - 1)
+    return lut[idx]

@@ -19,7 +19,8 @@ from .media import NO_INTRINSICS, colorize_depth, iter_frames, list_inputs, read
 from .inference import predict_depth_batch, resize_depth
 
 # %% auto #0
-__all__ = ['predict_stream', 'run_stream', 'write_kitti_trajectory', 'trajectory_plot', 'predict', 'build_parser', 'main']
+__all__ = ['predict_stream', 'run_stream', 'write_kitti_trajectory', 'trajectory_plot', 'output_names', 'predict', 'build_parser',
+           'main']
 
 # %% ../nbs/23_predict.ipynb #32b18ea3
 @torch.no_grad()
@@ -74,6 +75,36 @@ def trajectory_plot(poses, path, title=''):
     ax.set_xlabel('x'); ax.set_ylabel('z (forward)'); ax.axis('equal'); ax.grid(alpha=0.3); ax.legend(); ax.set_title(title, fontsize=9)
     fig.tight_layout(); fig.savefig(path); plt.close(fig)
 
+# %% ../nbs/23_predict.ipynb #613003f9
+def output_names(sources: list) -> list:
+    """Helper: per `list_inputs` entry, `(stem, frame_prefix)` so that no two inputs of one call write the same file.
+    `stem` starts the input's own files (an image's depth, a sequence's trajectory and video): its `name`, or, when another
+    input has that name too, its name after as many of its parent folders as tell them apart (`a/x.png`, `b/x.png` ->
+    `a_x`, `b_x`; `09/image_2`, `10/image_2` -> `09_image_2`, `10_image_2`; the same path twice: `x`, `x-2`).
+    `frame_prefix` is `stem + '_'` for a folder one of whose frame names another input also writes, else ''."""
+    paths = [Path(s['path']).resolve() for s in sources]
+    def stem(i, k):
+        parents = [p for p in paths[i].parent.parts if p not in ('/', '\\')][-k:] if k else []
+        return '_'.join([*parents, sources[i]['name']])
+    stems = []
+    for i in range(len(sources)):
+        k = 0
+        while k < len(paths[i].parts) and any(stem(j, k) == stem(i, k) and paths[j] != paths[i] for j in range(len(sources))): k += 1
+        name, n = stem(i, k), 2
+        while name in stems: name, n = f'{stem(i, k)}-{n}', n + 1
+        stems.append(name)
+    def frames(i):       # the frame names input i writes, before any prefix
+        s = sources[i]
+        if s['kind'] == 'image': return {stems[i]}
+        if s['kind'] == 'folder': return {f.stem for f in s['frames']}
+        return {stems[i]}                                          # a video's frames: '<stem>_<index>', unique with its stem
+    out = []
+    for i, s in enumerate(sources):
+        others = set().union(*(frames(j) for j in range(len(sources)) if j != i)) if len(sources) > 1 else set()
+        clash = s['kind'] == 'folder' and bool(frames(i) & others)
+        out.append((stems[i], stems[i] + '_' if clash else ''))
+    return out
+
 # %% ../nbs/23_predict.ipynb #ea96de2a
 def predict(checkpoint, inputs, out_dir, height: int | None = None, width: int | None = None, intrinsics=None,
             scale: float = 1., save_png16: bool = False, device: str = 'auto', batch_size: int = 8,
@@ -94,14 +125,16 @@ def predict(checkpoint, inputs, out_dir, height: int | None = None, width: int |
     total = sum(len(s['frames']) if isinstance(s['frames'], list) else (s['frames'] or 0) for s in sources)
     if intrinsics is None: warnings.warn(NO_INTRINSICS)           # once, before the progress bar starts
     bar = tqdm(total=total or None, desc='frames', unit='frame', disable=not progress)
-    for s in sources:
+    for s, (stem, prefix) in zip(sources, output_names(sources)):
+        s = {**s, 'name': stem}                                    # every file of this input starts with its own stem
         seq = s['kind'] != 'image'
         gen = predict_stream(depth_net, pose_net if seq else None, iter_frames(s), H, W, (meta['min_depth'], meta['max_depth']),
                              batch_size, dev, scale)
-        entry, writer, n = dict(input=str(s['path']), kind=s['kind'], frames=0, files=[]), None, 0
+        entry, writer, n = dict(input=str(s['path']), kind=s['kind'], name=stem, frames=0, files=[]), None, 0
         while True:
             try: name, rgb, depth = next(gen)
             except StopIteration as e: poses = e.value; break
+            name = stem if s['kind'] == 'image' else prefix + name
             if n == 0:
                 K, k_src = read_intrinsics(intrinsics, rgb.shape[1], rgb.shape[0], warn=False)   # per input: its own size
                 entry.update(size=list(rgb.shape[:2]), intrinsics=K.tolist(), intrinsics_source=k_src)
