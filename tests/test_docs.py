@@ -52,3 +52,14 @@ def test_results_table_commands_wrote_their_files():
         named = re.findall(r'`(\.venv/bin/python benchmarks/[^`]+)`', (ROOT / name).read_text())
         if command.group(1) not in named: wrong.append(f'{name}: {command.group(1)}')
     assert not wrong, f'README cites commands that its files do not name (run them, or cite the file\'s command): {wrong}'
+
+
+def test_runfolder_docs_name_every_setting_a_resume_may_change():
+    "37_runfolder's prose lists the settings that may differ on resume: exactly `RESUME_MAY_DIFFER`, each one named."
+    import json
+    from depthpose_nb.runfolder import RESUME_MAY_DIFFER
+    nb = json.loads((ROOT / 'nbs' / '37_runfolder.ipynb').read_text())
+    prose = next(''.join(c['source']) for c in nb['cells'] if c['cell_type'] == 'markdown' and 'may differ' in ''.join(c['source']))
+    listed = prose[prose.index('may differ'):].split('.')[0]
+    missing = [f for f in RESUME_MAY_DIFFER if f'`{f}`' not in listed]
+    assert not missing, f"37_runfolder's prose does not name {missing} among the settings a resume may change"
