@@ -35,7 +35,13 @@ def check_out_dir(out_dir) -> Path:
         raise ValueError(f"out_dir {out} is not a run folder (it holds {', '.join(foreign[:6])}{', ...' if len(foreign) > 6 else ''}); "
                          "a run writes config.json, metrics.json, log.jsonl and checkpoints/ there: give a new or empty folder")
     try: rec = json.loads((out / 'config.json').read_text()) if (out / 'config.json').is_file() else {}
-    except json.JSONDecodeError: rec = None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        last = out / 'checkpoints' / 'last.pt'
+        if last.is_file():
+            raise ValueError(f"out_dir {out}: its config.json is damaged ({e}) but the run's checkpoint {last} is there; the "
+                             f"record is rewritten from the checkpoint's settings: delete it and run again: the run resumes from "
+                             f"{last}") from None
+        rec = None
     if rec is None or (rec and not (isinstance(rec.get('config'), dict) and 'ablation' in rec)):
         raise ValueError(f"out_dir {out}: its config.json is not the record of a depthpose_nb run; give a new or empty folder")
     return out
