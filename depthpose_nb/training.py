@@ -349,6 +349,9 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: Pro
         if main:
             trim_log(check_not_a_link(out / 'log.jsonl'), step)   # steps logged after this checkpoint are trained again
             print(f"resuming {last}: epoch {epoch0}, step {step}, batch {skip} of the epoch{note}")
+    if main:                                                  # this process holds the lock: a .tmpPID file is a cut write
+        for t in [*out.glob('*.tmp*'), *(out / 'checkpoints').glob('*.tmp*')]: t.unlink(missing_ok=True)
+        if not resuming: trim_log(check_not_a_link(out / 'log.jsonl'), 0)   # a fresh start: a killed attempt's lines go
     if info.distributed and (resuming or cfg.init_from):     # rank 0 read the weights and BatchNorm statistics: to all
         states = distributed.broadcast_object(dict(depth=depth_net.state_dict(), pose=pose_net.state_dict()) if main else None)
         if not main: depth_net.load_state_dict(states['depth']); pose_net.load_state_dict(states['pose'])

@@ -515,3 +515,17 @@ def test_image_sides_have_one_upper_bound_in_config_and_predict(tmp_path, capsys
                                            f'--{field}', str(big)], capsys)
         _one_line_error(code, err, f'{field} {big}', 'MAX_IMAGE_SIDE = 8192')
     assert not (tmp_path / 'o').exists()
+
+
+def test_a_restart_after_a_kill_before_the_first_checkpoint_keeps_no_trace_of_the_killed_attempt(tmp_path, tmp_path_factory):
+    "Killed before any last.pt: the rerun starts from scratch, so the killed attempt's log lines and temporary files go."
+    cfg = smoke(tmp_path_factory, tmp_path / 'run', log_every=1)
+    run = Path(cfg.out_dir); (run / 'checkpoints').mkdir(parents=True)
+    (run / 'log.jsonl').write_text(''.join(json.dumps(dict(step=s, epoch=0, loss=9.)) + '\n' for s in (1, 2)))
+    (run / 'checkpoints' / 'last.pt.tmp99999').write_bytes(b'\0' * 1000)      # the write the kill cut
+    (run / 'metrics.json.tmp99999').write_text('{"hist')
+    training.train(cfg, max_steps=3)
+    steps = [json.loads(l)['step'] for l in (run / 'log.jsonl').read_text().splitlines()]
+    assert steps == [1, 2, 3], steps
+    assert all(json.loads(l)['loss'] != 9. for l in (run / 'log.jsonl').read_text().splitlines())
+    assert not list(run.rglob('*.tmp*')), list(run.rglob('*.tmp*'))
