@@ -144,18 +144,20 @@ def _atomic_torch_save(state: dict, path: Path) -> Path:
 
 def _mb(n): return f"{n / 1e6:.1f} MB"
 
-def checkpoint_space(arch: dict, epoch_files: int) -> int:
-    """Bytes a run of architecture `arch` needs free for its checkpoints: a new `last.pt` (the weights and Adam's two
-    moments, about 3x the weights, written beside the old one before the rename) and `epoch_files` epoch files (the
-    weights), plus 5 %. The networks are built on the meta device: no memory, no draw from the RNG."""
+def checkpoint_space(arch: dict, epoch_files: int, have_last: bool = False) -> int:
+    """Bytes a run of architecture `arch` needs free for its checkpoints, plus 5 %: `epoch_files` epoch files (the weights)
+    and room for `last.pt` (the weights and Adam's two moments, about 3x the weights) as it is rewritten: each new one is
+    written beside the old one before the rename, so a run without a `last.pt` yet (`have_last=False`) needs two of them,
+    a resumed one (its `last.pt` already on the disk) one more. The networks are built on the meta device: no memory, no
+    draw from the RNG."""
     with torch.device('meta'): dn, pn = build_networks(arch)
     weights = sum(t.numel() * t.element_size() for net in (dn, pn) for t in net.state_dict().values())
-    return int(weights * (3 + epoch_files) * 1.05)
+    return int(weights * (3 * (1 if have_last else 2) + epoch_files) * 1.05)
 
-def check_checkpoint_space(folder, arch: dict, epoch_files: int) -> int:
-    """Raise OSError unless the disk of `folder` has `checkpoint_space(arch, epoch_files)` bytes free (a full disk found
-    before training, not as torch's 'unexpected pos' at the first checkpoint); returns the free bytes."""
-    need, free = checkpoint_space(arch, epoch_files), free_bytes(folder)
+def check_checkpoint_space(folder, arch: dict, epoch_files: int, have_last: bool = False) -> int:
+    """Raise OSError unless the disk of `folder` has `checkpoint_space(arch, epoch_files, have_last)` bytes free (a full disk
+    found before training, not as torch's 'unexpected pos' at a checkpoint); returns the free bytes."""
+    need, free = checkpoint_space(arch, epoch_files, have_last), free_bytes(folder)
     if need > free:
         raise OSError(f"not enough disk space at {Path(folder).absolute()} for the checkpoints of this run: {_mb(need)} needed "
                       f"(last.pt and {epoch_files} epoch files), {_mb(free)} free. Free some space or choose another out_dir")

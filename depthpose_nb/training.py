@@ -303,7 +303,8 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
         read_checkpoint(cfg.init_from)                         # a missing or bad init_from fails now, not after the data
     if info.is_main: check_data_folder(cfg)                    # and a missing data folder, before the run folder is made
     if not cfg.dry_run and info.is_main:                       # room for the checkpoints still to be written
-        check_checkpoint_space(out, architecture(cfg), max(cfg.epochs - len(list(out.glob('checkpoints/epoch_*.pt'))), 0))
+        check_checkpoint_space(out, architecture(cfg), max(cfg.epochs - len(list(out.glob('checkpoints/epoch_*.pt'))), 0),
+                               have_last=cfg.resume and last.exists())
     if info.is_main: out.mkdir(parents=True, exist_ok=True)
     with run_lock(out) if info.is_main else contextlib.nullcontext():   # one run at a time in a folder
         return _train(cfg, device, out, max_steps, info)
