@@ -303,7 +303,8 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
         read_checkpoint(cfg.init_from)                         # a missing or bad init_from fails now, not after the data
     if info.is_main: check_data_folder(cfg)                    # and a missing data folder, before the run folder is made
     if not cfg.dry_run and info.is_main:                       # room for the checkpoints still to be written
-        check_checkpoint_space(out, architecture(cfg), max(cfg.epochs - len(list(out.glob('checkpoints/epoch_*.pt'))), 0))
+        check_checkpoint_space(out, architecture(cfg), max(cfg.epochs - len(list(out.glob('checkpoints/epoch_*.pt'))), 0),
+                               have_last=cfg.resume and last.exists())
     if info.is_main: out.mkdir(parents=True, exist_ok=True)
     with run_lock(out) if info.is_main else contextlib.nullcontext():   # one run at a time in a folder
         return _train(cfg, device, out, max_steps, info)
@@ -349,6 +350,9 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: Pro
         if main:
             trim_log(check_not_a_link(out / 'log.jsonl'), step)   # steps logged after this checkpoint are trained again
             print(f"resuming {last}: epoch {epoch0}, step {step}, batch {skip} of the epoch{note}")
+    if main:                                                  # this process holds the lock: a .tmpPID file is a cut write
+        for t in [*out.glob('*.tmp*'), *(out / 'checkpoints').glob('*.tmp*')]: t.unlink(missing_ok=True)
+        if not resuming: trim_log(check_not_a_link(out / 'log.jsonl'), 0)   # a fresh start: a killed attempt's lines go
     if info.distributed and (resuming or cfg.init_from):     # rank 0 read the weights and BatchNorm statistics: to all
         states = distributed.broadcast_object(dict(depth=depth_net.state_dict(), pose=pose_net.state_dict()) if main else None)
         if not main: depth_net.load_state_dict(states['depth']); pose_net.load_state_dict(states['pose'])
