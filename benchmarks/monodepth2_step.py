@@ -33,7 +33,7 @@ from depthpose_nb import training
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from short_runs import parse_run, this_command, command_markdown
-from step_time import rounds_and_call_steps, round_order, rounds_of, summarise, ratio_per_round
+from step_time import rounds_and_call_steps, round_order, rounds_of, summarise, ratio_per_round, timing_configs
 
 MONODEPTH2 = 'monodepth2'
 
@@ -137,11 +137,7 @@ def main(argv=None):
     names = [MONODEPTH2, *specs]
     logs = {MONODEPTH2: []}
     with tempfile.TemporaryDirectory(prefix='m2_step_') as root:
-        cfgs = {name: training.validate({**training.asdict(cfg0), 'ablation': preset, 'out_dir': f'{root}/run{i}',
-                                         'resume': True, 'epochs': 2, 'steps_per_epoch': rounds * per_call, 'log_every': 1,
-                                         'eval_untrained': False, 'ckpt_every_steps': 0, 'warmup_steps': 0,
-                                         'automask_warmup_steps': 0, 'tensorboard': False, **over})
-                for i, (name, (preset, over)) in enumerate(specs.items())}
+        cfgs = timing_configs(cfg0, specs, root, rounds * per_call)
         for r, order in enumerate(round_order(names, rounds)):
             for name in order:
                 print(f"round {r + 1}/{rounds}: {name}", flush=True)

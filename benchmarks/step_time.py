@@ -48,6 +48,16 @@ def round_order(names: list, rounds: int) -> list:
     return [list(names) if r % 2 == 0 else list(names)[::-1] for r in range(rounds)]
 
 
+def timing_configs(cfg0, specs: dict, root, steps: int) -> dict:
+    """{name: TrainConfig} of each preset of `specs` ({name: (preset, overrides)}) as a timed run in `root/runI`: resumable,
+    `steps` steps in its first epoch, every step logged, no test, no warm-up, no periodic checkpoint, no TensorBoard."""
+    return {name: training.validate({**training.asdict(cfg0), 'ablation': preset, 'out_dir': f'{root}/run{i}', 'resume': True,
+                                     'epochs': 2, 'steps_per_epoch': steps, 'log_every': 1, 'eval_untrained': False,
+                                     'ckpt_every_steps': 0, 'warmup_steps': 0, 'automask_warmup_steps': 0, 'tensorboard': False,
+                                     **over})
+            for i, (name, (preset, over)) in enumerate(specs.items())}
+
+
 def interleaved_logs(cfg0, specs: dict, rounds: int, per_call: int, train=training.train) -> tuple:
     """Run every preset of `specs` ({name: (preset, TrainConfig overrides)}, from `parse_run`) as its own run of `train`,
     in `rounds` rounds of one call each of `per_call` steps (`max_steps`), resuming the run, in `round_order`.
@@ -55,11 +65,7 @@ def interleaved_logs(cfg0, specs: dict, rounds: int, per_call: int, train=traini
     way: no eager step runs after compiled code in the process.
     Returns ({name: the run's log.jsonl records, one per step}, {name: its TrainConfig}, [(round, name) of each call])."""
     with tempfile.TemporaryDirectory(prefix='step_time_') as root:
-        cfgs = {name: training.validate({**training.asdict(cfg0), 'ablation': preset, 'out_dir': f'{root}/run{i}',
-                                         'resume': True, 'epochs': 2, 'steps_per_epoch': rounds * per_call, 'log_every': 1,
-                                         'eval_untrained': False, 'ckpt_every_steps': 0, 'warmup_steps': 0,
-                                         'automask_warmup_steps': 0, 'tensorboard': False, **over})
-                for i, (name, (preset, over)) in enumerate(specs.items())}
+        cfgs = timing_configs(cfg0, specs, root, rounds * per_call)
         calls = []
         for group in ([n for n in specs if cfgs[n].compile == 'off'], [n for n in specs if cfgs[n].compile != 'off']):
             for r, order in enumerate(round_order(group, rounds)):
