@@ -19,6 +19,7 @@ from .runfolder import (InterruptedAgain, StoppedBySignal, check_not_a_link, che
                                     stop_on_signals, trim_log)
 from .datasets import ODOM_TRAIN, benchmark_settings, check_data_folder, prepare_data   # training.prepare_data, as before
 from .protocols import evaluate_sequences
+from .inference import predict_depth_batch
 from .losses import loss_spec, compute_terms, combine, objective_names, check_finite, DivergenceError
 from .config import (ABLATIONS, get_ablation, SCHEDULES, PRECISIONS, TrainConfig, validate, SMOKE, smoke_config,
                                  policy_of, resolve_device, data_root)   # ABLATIONS, PRECISIONS, SMOKE, smoke_config, CKPT_FORMAT: used as training.*
@@ -131,8 +132,8 @@ def train_step(batch, depth_net, pose_net, optimizers: dict, cfg: TrainConfig, t
 # %% ../nbs/13_training.ipynb #13c214ee
 @torch.no_grad()
 def predict_depth(depth_net, images, min_depth=0.1, max_depth=100.) -> torch.Tensor:
-    "Helper: depth (m) `(B,1,H,W)` of images `(B,3,H,W)` from the finest disparity head."
-    return photometric.disp_to_depth(depth_net(images)[0], min_depth, max_depth)[1]
+    "Helper: depth (m) `(B,1,H,W)` of images `(B,3,H,W)` from the finest disparity head (`inference.predict_depth_batch`)."
+    return predict_depth_batch(depth_net, images, False, min_depth, max_depth)
 
 def evaluate(depth_net, pose_net, tests: dict, cfg: TrainConfig, device, max_frames: int = 0) -> dict:
     """The run's test after an epoch: `protocols.evaluate_sequences`, the one test loop that `depthpose-eval` runs too, with
