@@ -15,6 +15,7 @@ import torch
 from .data import write_calib, write_times, write_frame, write_kitti_poses
 from .config import TrainConfig
 from .checkpoint import architecture, build_networks, save_checkpoint
+from .monodepth2 import POSE_DECODER_NAMES, depth_decoder_key
 from . import evaluation_run, training
 
 # %% auto #0
@@ -22,7 +23,7 @@ __all__ = ['FIXTURE_R_VELO_TO_CAM', 'FIXTURE_T_VELO_TO_CAM', 'FIXTURE_R_RECT', '
            'write_raw_calib', 'points_for_pixels', 'write_image', 'cityscapes_fixture_image', 'default_fixture_image',
            'write_raw_drive', 'write_odometry_sequence', 'write_eigen_fixture', 'write_make3d_fixture',
            'write_toy_sequence', 'write_fixture', 'render_scene_depth', 'write_report_fixture', 'write_test_video',
-           'write_media_inputs']
+           'write_media_inputs', 'write_monodepth2_layout']
 
 # %% ../nbs/18_fixtures.ipynb #f58c005e
 FIXTURE_R_VELO_TO_CAM = np.array([7.533745e-03, -9.999714e-01, -6.166020e-04, 1.480249e-02, 7.280733e-04, -9.998902e-01,
@@ -303,3 +304,27 @@ def write_media_inputs(folder) -> dict:
     vw.release()
     (root / 'empty').mkdir(exist_ok=True); (root / 'bad.mp4').write_bytes(b'\x00' * 100); (root / 'bad.png').write_bytes(b'png?')
     return {n: root / n for n in ('one.png', 'seq', 'clip.mp4', 'empty', 'bad.mp4', 'bad.png')}
+
+# %% ../nbs/18_fixtures.ipynb #8068bb41
+def write_monodepth2_layout(folder, dn, pn=None, height=96, width=320):
+    """Helper (tests): `dn`, `pn` (a `DepthNet`, a `PoseNet('resnet')`) saved in `folder` under monodepth2's file and key
+    names, as its `Trainer.save_model` writes them: float16 (as the shared fixture), the unused `fc`, the extra
+    `height`/`width`/`use_stereo` entries, and a 12-channel pose head whose second half is noise. The inverse of
+    `monodepth2.read_monodepth2_folder`'s mapping (checked in `22_monodepth2`)."""
+    folder = Path(folder); folder.mkdir(parents=True, exist_ok=True)
+    half = lambda v: v.half() if v.is_floating_point() else v
+    sd = dn.state_dict()
+    enc = {'encoder.' + k[8:]: half(v) for k, v in sd.items() if k.startswith('encoder.')}
+    enc.update({'encoder.fc.weight': torch.randn(1000, 512).half(), 'encoder.fc.bias': torch.zeros(1000).half(),
+                'height': height, 'width': width, 'use_stereo': False})
+    inv = {depth_decoder_key(k): k for k in [f'decoder.{k}.conv.conv.{p}' for k in range(10) for p in ('weight', 'bias')]
+           + [f'decoder.{k}.conv.{p}' for k in range(10, 14) for p in ('weight', 'bias')]}
+    torch.save(enc, folder / 'encoder.pth'); torch.save({inv[k]: half(v) for k, v in sd.items() if k in inv}, folder / 'depth.pth')
+    if pn is not None:
+        ps = pn.state_dict()
+        torch.save({'encoder.' + k[12:]: half(v) for k, v in ps.items() if k.startswith('net.encoder.')}, folder / 'pose_encoder.pth')
+        names = {v: k for k, v in POSE_DECODER_NAMES.items()}
+        dec = {f"net.{names[k.split('.')[2]]}.{k.split('.')[3]}": half(v) for k, v in ps.items() if k.startswith('net.decoder.')}
+        dec['net.3.weight'] = torch.cat([dec['net.3.weight'], torch.randn_like(dec['net.3.weight'])])
+        dec['net.3.bias'] = torch.cat([dec['net.3.bias'], torch.randn_like(dec['net.3.bias'])])
+        torch.save(dec, folder / 'pose.pth')

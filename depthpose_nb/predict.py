@@ -8,57 +8,16 @@ import argparse, json, math, warnings
 from pathlib import Path
 import cv2
 import numpy as np
-import torch
 from tqdm import tqdm
 
-from . import evaluation, geometry, networks
+from . import networks
 from .checkpoint import load_models
 from .config import resolve_device
-from .data import resize_image
 from .media import NO_INTRINSICS, colorize_depth, iter_frames, list_inputs, read_intrinsics
-from .inference import predict_depth_batch, resize_depth
+from .predictor import predict_stream
 
 # %% auto #0
-__all__ = ['predict_stream', 'run_stream', 'write_kitti_trajectory', 'trajectory_plot', 'output_names', 'predict', 'build_parser',
-           'main']
-
-# %% ../nbs/23_predict.ipynb #32b18ea3
-@torch.no_grad()
-def predict_stream(depth_net, pose_net, frames, height: int, width: int, depth_range=(0.1, 100.), batch_size: int = 8,
-                   device='cpu', scale: float = 1.):
-    """Yield `(name, rgb, depth (H0, W0) float32 m)` for every `(name, rgb uint8 (H0, W0, 3))` of `frames`: the depth at the
-    frame's own size, times `scale`. The generator's return value (`StopIteration.value`, see `run_stream`) is, with
-    `pose_net`, the `(N, 4, 4)` poses of the cameras in the first camera's coordinates (translations times `scale`), else None."""
-    rel, prev, buf = [], None, []
-    def flush():
-        nonlocal prev
-        x = torch.from_numpy(np.stack([resize_image(f.astype(np.float32) / 255., height, width) for _, f in buf])).permute(0, 3, 1, 2).to(device)
-        d = predict_depth_batch(depth_net, x, False, *depth_range)[:, 0].double().cpu().numpy()
-        if pose_net is not None:
-            firsts = torch.cat([prev, x[:-1]]) if prev is not None else x[:-1]
-            seconds = x if prev is not None else x[1:]
-            if len(firsts):
-                T = geometry.pose_vec_to_mat(pose_net(firsts, seconds).double())          # T_{t -> t+1}
-                rel.append(geometry.invert_pose(T).cpu().numpy())                           # T_{t <- t+1}
-            prev = x[-1:]
-        out = [(n, f, (resize_depth(di, *f.shape[:2]) * scale).astype(np.float32)) for (n, f), di in zip(buf, d)]
-        buf.clear()
-        return out
-    for item in frames:
-        buf.append(item)
-        if len(buf) == batch_size: yield from flush()
-    if buf: yield from flush()
-    if pose_net is None: return None
-    P = evaluation.accumulate_poses(np.concatenate(rel)) if rel else np.eye(4)[None]
-    P[:, :3, 3] *= scale
-    return P
-
-def run_stream(gen) -> tuple:
-    "Helper: drain `predict_stream` -> (list of its items, its return value: the poses or None)."
-    items = []
-    while True:
-        try: items.append(next(gen))
-        except StopIteration as e: return items, e.value
+__all__ = ['write_kitti_trajectory', 'trajectory_plot', 'output_names', 'predict', 'build_parser', 'main']
 
 # %% ../nbs/23_predict.ipynb #67b70df4
 def write_kitti_trajectory(path, poses):

@@ -1,12 +1,17 @@
-"""The README's equation table must name functions that exist, and cover every equation (1)-(16)."""
+"""The equation table (nbs/index.ipynb, the docs' front page) names functions that exist and covers every equation
+(1)-(16); the measured tables CONTRIBUTING.md cites name the commands that wrote them; prose lists what the code does."""
 import importlib, re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
+def index_text() -> str:
+    import json
+    return '\n'.join(''.join(c['source']) for c in json.loads((ROOT / 'nbs' / 'index.ipynb').read_text())['cells'])
+
 def table_rows():
     rows = {}
-    for line in (ROOT / 'README.md').read_text().splitlines():
+    for line in index_text().splitlines():
         m = re.match(r'^\| \((\d+)\) \|(.*)$', line)
         if m: rows[int(m.group(1))] = m.group(2)
     return rows
@@ -21,7 +26,7 @@ def test_every_named_function_exists():
         for mod, name in re.findall(r'`(\w+)\.(\w+)', row):
             m = importlib.import_module(f'depthpose_nb.{mod}')
             if not callable(getattr(m, name, None)): missing.append(f'({eq}) {mod}.{name}')
-    assert not missing, f'README names functions that do not exist: {missing}'
+    assert not missing, f'nbs/index.ipynb names functions that do not exist: {missing}'
 
 def test_notebooks_named_in_table_exist():
     for eq, row in table_rows().items():
@@ -40,10 +45,10 @@ def test_index_lists_every_notebook():
         if re.match(r'\d\d_', nb): assert (ROOT / 'depthpose_nb' / f'{mod}.py').exists(), f'{nb}: no module {mod}'
 
 def test_results_table_commands_wrote_their_files():
-    """Each row of the README's results table that gives a command for a `benchmarks/` file gives one that the file itself
-    names (its "Written by" line, or the list of commands at its top): the README cites what measured the committed table."""
-    rows = [l for l in (ROOT / 'README.md').read_text().splitlines() if re.match(r'^\| `benchmarks/\w+\.md`', l)]
-    assert len(rows) >= 5, 'the README has no results table of benchmarks/ files'
+    """Each row of CONTRIBUTING.md's table of measured files that gives a command for a `benchmarks/` file gives one that
+    the file itself names (its "Written by" line, or the list of commands at its top): it cites what measured the table."""
+    rows = [l for l in (ROOT / 'CONTRIBUTING.md').read_text().splitlines() if re.match(r'^\| `benchmarks/\w+\.md`', l)]
+    assert len(rows) >= 5, 'CONTRIBUTING.md has no table of benchmarks/ files'
     wrong = []
     for row in rows:
         name = re.match(r'^\| `(benchmarks/\w+\.md)`', row).group(1)
@@ -51,7 +56,7 @@ def test_results_table_commands_wrote_their_files():
         if command is None: continue                   # "in the file"
         named = re.findall(r'`(\.venv/bin/python benchmarks/[^`]+)`', (ROOT / name).read_text())
         if command.group(1) not in named: wrong.append(f'{name}: {command.group(1)}')
-    assert not wrong, f'README cites commands that its files do not name (run them, or cite the file\'s command): {wrong}'
+    assert not wrong, f'CONTRIBUTING.md cites commands that its files do not name (run them, or cite the file\'s command): {wrong}'
 
 
 def test_runfolder_docs_name_every_setting_a_resume_may_change():

@@ -1,0 +1,138 @@
+"""The README as a new reader meets it: short, every command in it a command that exists and parses, its Python
+snippet runs, and its numbers are those of the files it cites (the study's status line: tests/test_results.py)."""
+import importlib.util, json, os, re, shlex, shutil, subprocess, sys
+from pathlib import Path
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / 'README.md').read_text()
+
+
+def blocks(lang: str) -> list:
+    "The README's fenced code blocks in `lang`."
+    return re.findall(rf'^```{lang}\n(.*?)^```', README, flags=re.M | re.S)
+
+
+def load_script(name: str):
+    spec = importlib.util.spec_from_file_location(name, ROOT / 'benchmarks' / f'{name}.py')
+    mod = importlib.util.module_from_spec(spec); spec.loader.exec_module(mod)
+    return mod
+
+
+def test_readme_is_short():
+    words = len(re.sub(r'[`*#|]', ' ', README).split())
+    assert words <= 1500, f'the README has {words} words (at most 1,500: the rest belongs in docs/usage.md or CONTRIBUTING.md)'
+
+
+def test_readme_opens_with_results():
+    first = README.split('\n## ')[1]
+    assert first.startswith('Results'), 'the first section of the README is its measured results'
+
+
+# ---- commands -------------------------------------------------------------------------------------------------------
+SHIM = '''#!/bin/sh
+exec python3 -c 'import json, sys; print(json.dumps(sys.argv[1:]))' "$(basename "$0")" "$@" >> "$CALLS"
+'''
+TOOLS = ('depthpose-train', 'depthpose-eval', 'depthpose-predict', 'depthpose-export', 'depthpose-study', 'python', 'papermill')
+
+
+def readme_calls(tmp_path) -> list:
+    """Every command of the README's bash blocks as it would run (variables and loops expanded by bash itself): the
+    blocks run in `tmp_path` with `.venv/bin/*` and `make` replaced by stubs that record their argv."""
+    calls = tmp_path / 'calls.jsonl'
+    bin_ = tmp_path / '.venv' / 'bin'; bin_.mkdir(parents=True)
+    for t in TOOLS + ('make',):
+        (bin_ / t).write_text(SHIM); (bin_ / t).chmod(0o755)
+    env = {**os.environ, 'CALLS': str(calls), 'PATH': f"{bin_}:{os.environ['PATH']}"}
+    for b in blocks('bash'):
+        r = subprocess.run(['bash', '-euc', b], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0, f'a README bash block fails to run as a script:\n{b}\n{r.stderr}'
+    return [json.loads(l) for l in calls.read_text().splitlines()]
+
+
+def make_targets() -> set:
+    return set(re.findall(r'^([\w-]+):', (ROOT / 'Makefile').read_text(), flags=re.M))
+
+
+def check_call(argv: list):
+    "Raise (or exit non-zero) unless `argv` is a command this repository has and its arguments parse."
+    tool, args = argv[0], argv[1:]
+    if tool == 'make':
+        targets = [a for a in args if '=' not in a]
+        assert targets and set(targets) <= make_targets(), f'make {args}: no such target'
+        mk = (ROOT / 'Makefile').read_text()
+        for a in args:
+            if '=' in a:
+                name, value = a.split('=', 1)
+                assert re.search(rf'^{name} \?=', mk, flags=re.M), f'make {a}: the Makefile has no variable {name}'
+                if name == 'ARGS': check_call(['depthpose-train', *shlex.split(value)])
+                if name == 'ABLATION': check_call(['depthpose-train', '-p', 'ablation', value])
+        return
+    if tool == 'depthpose-train':
+        from depthpose_nb import launch
+        launch.parse_command(args)
+    elif tool == 'depthpose-eval':
+        from depthpose_nb import evaluate
+        evaluate.build_parser().parse_args(args)
+    elif tool == 'depthpose-predict':
+        from depthpose_nb import predict
+        predict.build_parser().parse_args(args)
+    elif tool == 'python':
+        script = ROOT / args[0]
+        assert script.is_file(), f'{args[0]}: no such script'
+        usage = subprocess.run([sys.executable, str(script), '--help'], capture_output=True, text=True, timeout=120).stdout
+        unknown = [a.split('=')[0] for a in args[1:] if a.startswith('--') and a.split('=')[0] not in usage]
+        assert not unknown, f'{args[0]} has no option {unknown}'
+    else: raise AssertionError(f'the README calls {tool}, which the test does not know how to check')
+
+
+def test_every_readme_command_exists_and_parses(tmp_path):
+    calls = readme_calls(tmp_path)
+    assert {c[0] for c in calls} >= {'make', 'depthpose-predict', 'depthpose-train', 'depthpose-eval'}, calls
+    for c in calls:
+        try: check_call(c)
+        except SystemExit as e: raise AssertionError(f'README command {shlex.join(c)} does not parse (exit {e.code})')
+
+
+def test_readme_python_snippet_runs(tmp_path, monkeypatch):
+    "The snippet, verbatim, in a folder holding the files it names: a monodepth2 model folder, an image and a video."
+    import cv2, torch
+    from depthpose_nb import fixtures, networks
+    (snippet,) = blocks('python')
+    torch.manual_seed(0)
+    fixtures.write_monodepth2_layout(tmp_path / 'models' / 'mono_640x192', networks.DepthNet(18).eval(),
+                                     networks.PoseNet('resnet').eval(), height=64, width=128)
+    media = fixtures.write_media_inputs(tmp_path / 'media')
+    cv2.imwrite(str(tmp_path / 'street.jpg'), cv2.imread(str(media['one.png'])))
+    shutil.copy(media['clip.mp4'], tmp_path / 'my_drive.mp4')
+    monkeypatch.chdir(tmp_path)
+    scope = {}
+    exec(compile(snippet, 'README.md', 'exec'), scope)
+    test_depth, depths, poses = scope['depth'], scope['depths'], scope['poses']
+    assert test_depth.shape == (50, 90) and test_depth.dtype == np.float32 and np.all(test_depth > 0)
+    assert len(depths) == 5 and poses.shape == (5, 4, 4) and np.allclose(poses[0], np.eye(4))
+
+
+# ---- numbers --------------------------------------------------------------------------------------------------------
+def test_takeoff_number_is_the_files():
+    runs = json.loads((ROOT / 'benchmarks' / 'takeoff.json').read_text())['runs']
+    rows = {r['run'].split(':')[0] for r in runs}
+    took = sum(r['mid']['step'] <= 200 and r['mid']['abs_rel'] < 0.75 * r['before']['abs_rel'] for r in runs)
+    seeds = {r['seed'] for r in runs}
+    want = f'within 200 steps on **{took} of {len(runs)} runs** ({len(rows)} rows x {len(seeds)} seeds'
+    assert want in README, f'the README should say: {want}'
+
+
+def test_monodepth2_speed_numbers_are_the_files():
+    e = json.loads((ROOT / 'benchmarks' / 'monodepth2_step.json').read_text())['entries']
+    for preset in ('baseline', 'full'):
+        want = f"**{e[preset]['relative_to_monodepth2']:.2f}x**"
+        assert want in README, f'the README should give {preset} at {want} of monodepth2 (benchmarks/monodepth2_step.json)'
+
+
+def test_cost_table_is_the_files():
+    ct = load_script('command_times')
+    entries = json.loads((ROOT / 'results' / 'command_times.json').read_text())
+    want = ct.readme_table(entries)
+    assert want in README, f'the README cost table should read (benchmarks/command_times.py readme_table):\n{want}'
