@@ -15,8 +15,9 @@ from kornia.color import rgb_to_hsv, hsv_to_rgb
 # %% auto #0
 __all__ = ['MAKE_HINT', 'FRAME_DIRS', 'MissingDataError', 'read_calib_file', 'read_kitti_poses', 'read_image', 'read_depth_png',
            'read_mask_png', 'resize_image', 'resize_nearest', 'scale_intrinsics_np', 'relative_pose', 'color_jitter',
-           'flip_intrinsics', 'flip_pose', 'OdometrySnippets', 'write_kitti_poses', 'write_calib', 'write_times',
-           'atomic_write', 'free_bytes', 'write_frame', 'read_frame', 'missing_frames', 'seed_worker', 'make_loader']
+           'flip_intrinsics', 'flip_pose', 'read_image2_calib', 'OdometrySnippets', 'write_kitti_poses', 'write_calib',
+           'write_times', 'atomic_write', 'free_bytes', 'write_frame', 'read_frame', 'missing_frames', 'seed_worker',
+           'make_loader']
 
 # %% ../nbs/04_data.ipynb #4afae8ea
 MAKE_HINT = ("generate the synthetic benchmark with `python data_scripts/make_synthetic.py --root ROOT`, "
@@ -171,6 +172,16 @@ def _seq_name(s):
     if isinstance(s, str) and s: return s
     raise ValueError(f"sequence names must be non-empty strings like '00' or ints, got {s!r}")
 
+def read_image2_calib(path) -> tuple:
+    """Helper: from a KITTI odometry `calib.txt`, camera 2's (image_2's) intrinsics `K (3,3)` and its offset from the pose
+    camera 0, `T_c_0 (4,4)` = [I | K^-1 P2[:, 3]] (maps camera-0 coordinates into camera-2 coordinates), float64."""
+    calib = read_calib_file(path)
+    if 'P2' not in calib or calib['P2'].size != 12:
+        raise ValueError(f"{path}: needs a line 'P2: 12 numbers' (projection matrix of image_2); regenerate it")
+    P2 = calib['P2'].reshape(3, 4); K = P2[:, :3].copy()
+    T_c_0 = np.eye(4); T_c_0[:3, 3] = np.linalg.solve(K, P2[:, 3])   # camera-2 offset from the pose camera
+    return K, T_c_0
+
 class OdometrySnippets(Dataset):
     "Helper (data): three-frame snippets `[t, t-1, t+1]` from KITTI-odometry-layout sequences (see the table above)."
     def __init__(self, root, sequences, height: int, width: int, frame_ids=(0, -1, 1), augment: bool = False,
@@ -206,11 +217,7 @@ class OdometrySnippets(Dataset):
     def _load_sequence(self, s):
         sdir = self.root / 'sequences' / s
         if not sdir.is_dir(): raise _missing(sdir, f"sequence folder of sequence {s!r}")
-        calib = read_calib_file(sdir / 'calib.txt')
-        if 'P2' not in calib or calib['P2'].size != 12:
-            raise ValueError(f"{sdir/'calib.txt'}: needs a line 'P2: 12 numbers' (projection matrix of image_2); regenerate it")
-        P2 = calib['P2'].reshape(3, 4); K = P2[:, :3].copy()
-        T_c_0 = np.eye(4); T_c_0[:3, 3] = np.linalg.solve(K, P2[:, 3])   # camera-2 offset from the pose camera
+        K, T_c_0 = read_image2_calib(sdir / 'calib.txt')
         pose_file, idir = self.root / 'poses' / f'{s}.txt', sdir / 'image_2'
         if not idir.is_dir(): raise _missing(idir, "image folder")
         n_png = len(list(idir.glob('*.png')))

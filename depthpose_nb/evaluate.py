@@ -7,20 +7,29 @@ from __future__ import annotations
 import argparse, sys
 from pathlib import Path
 
-from .evaluation_run import run_evaluation
+from .evaluation_run import run_evaluation, score_predictions
 from .protocols import DATASETS
 from .tables import results_to_markdown
 
 # %% auto #0
-__all__ = ['build_parser', 'default_out_dir', 'main']
+__all__ = ['NETWORK_ONLY', 'build_parser', 'default_out_dir', 'check_pred_args', 'main']
 
 # %% ../nbs/19_evaluate.ipynb #9a2d18a5
 def build_parser() -> argparse.ArgumentParser:
     "Helper: the argument parser of `depthpose-eval`."
     p = argparse.ArgumentParser(prog='depthpose-eval', description=(
         "Evaluate a depthpose_nb checkpoint: KITTI Eigen depth (Table I), KITTI odometry pose (Table II), Make3D, or the "
-        "synthetic benchmark. Writes results.json and results.md (tables laid out like the paper's) into --out."))
-    p.add_argument('--checkpoint', required=True, help='RUN/checkpoints/last.pt, RUN/checkpoints/epoch_NN.pt, or a monodepth2 model folder')
+        "synthetic benchmark; or, with --pred, score predictions saved elsewhere (monodepth2's disparity file, KITTI pose "
+        "files) without a network. Writes results.json and results.md (tables laid out like the paper's) into --out."))
+    p.add_argument('--checkpoint', default=None, help='RUN/checkpoints/last.pt, RUN/checkpoints/epoch_NN.pt, or a monodepth2 '
+                   'model folder (required unless --pred is given)')
+    p.add_argument('--save-pred', default=None, metavar='PATH', help="also save the network's predictions: kitti: a disparity "
+                   "file, .npy in monodepth2's evaluate_depth.py --save_pred_disps layout (float32 N x H x W scaled "
+                   "disparity at network resolution, in split order) or .npz (key 'disps'); kitti_odom / synthetic / "
+                   "folder / a run's own test: a folder of KITTI pose files SEQ.txt (camera 0, one line of 12 numbers per frame)")
+    p.add_argument('--pred', default=None, metavar='PATH', help="score saved predictions instead of running a network (no "
+                   "--checkpoint): kitti: a disparity file in that layout (e.g. monodepth2's disps_eigen_split.npy); "
+                   "kitti_odom / synthetic: a folder of KITTI pose files SEQ.txt (pose only); same protocol, same metrics")
     p.add_argument('--dataset', default=None, choices=DATASETS,
                    help="which evaluation to run (default: the run's own test, as its training evaluated it)")
     p.add_argument('--data-path', default=None, help="dataset folder (synthetic root; prepare_kitti_raw --out DIR; "
@@ -37,7 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--align', choices=('scale', 'sim3'), default='scale', help='trajectory alignment for t_err / r_err')
     p.add_argument('--intrinsics', default=None, help="folder: 'fx,fy,cx,cy' or a KITTI calib file (default: the run's, "
                    "else the folder's earlier extraction's)")
-    p.add_argument('--out', default=None, help='output folder (default: RUN/eval_DATASET beside the checkpoints folder)')
+    p.add_argument('--out', default=None, help='output folder (default: RUN/eval_DATASET beside the checkpoints folder; '
+                   'with --pred: eval_DATASET beside PATH)')
     p.add_argument('--device', default='auto', help="'auto' (CUDA when present), 'cpu', 'cuda', 'cuda:1'")
     p.add_argument('--batch-size', type=int, default=8)
     p.add_argument('--max-images', type=int, default=0, help='kitti / make3d: evaluate only the first N images (0 = all)')
@@ -51,23 +61,43 @@ def default_out_dir(checkpoint, dataset) -> Path:
     if c.is_dir(): return c / f'eval_{dataset or "test"}'
     return (c.parent.parent if c.parent.name == 'checkpoints' else c.parent) / f'eval_{dataset or "test"}'
 
+NETWORK_ONLY = ('checkpoint', 'save_pred', 'post_process', 'height', 'width', 'intrinsics')   # no meaning with --pred
+
+def check_pred_args(p, a):
+    "Helper: the argparse error (status 2) for a --checkpoint / --pred combination that cannot run."
+    if a.pred is None:
+        if a.checkpoint is None: p.error("give --checkpoint CKPT (evaluate a network) or --pred PATH (score saved predictions)")
+        return
+    for name in NETWORK_ONLY:
+        if getattr(a, name) not in (None, False):
+            p.error(f"--pred scores saved predictions without a network: --{name.replace('_', '-')} does not apply")
+    if a.dataset is None:
+        p.error("--pred needs --dataset: kitti (a disparity file) or kitti_odom / synthetic (a folder of KITTI pose files)")
+
 def main(argv=None) -> int:
-    """Console script `depthpose-eval` (helper): parse `argv`, `run_evaluation`, print the markdown tables, write
-    results.json / results.md into --out. Errors (missing or bad checkpoint, missing data) exit with status 2 and a message."""
+    """Console script `depthpose-eval` (helper): parse `argv`, `run_evaluation` (or, with --pred, `score_predictions`), print
+    the markdown tables, write results.json / results.md into --out. Errors (missing or bad checkpoint or prediction file,
+    missing data) exit with status 2 and a message."""
     p = build_parser()
     a = p.parse_args(argv)
     if a.batch_size < 1: p.error(f"--batch-size must be >= 1, got {a.batch_size}")
     if a.max_images < 0: p.error(f"--max-images must be >= 0 (0: all images), got {a.max_images}")
     if a.num_workers < 0: p.error(f"--num-workers must be >= 0, got {a.num_workers}")
-    out = Path(a.out) if a.out else default_out_dir(a.checkpoint, a.dataset)
+    check_pred_args(p, a)
+    out = Path(a.out) if a.out else (Path(a.pred).parent / f'eval_{a.dataset}' if a.pred else default_out_dir(a.checkpoint, a.dataset))
     try:
-        res = run_evaluation(a.checkpoint, a.dataset, a.data_path, gt_depths=a.gt_depths, max_depth=a.max_depth,
-                             post_process=a.post_process, height=a.height, width=a.width, out_dir=out, device=a.device,
-                             sequences=a.sequences, split=a.split, align=a.align, batch_size=a.batch_size,
-                             max_images=a.max_images, num_workers=a.num_workers, progress=sys.stderr.isatty(),
-                             figures=not a.no_figures, intrinsics=a.intrinsics)
+        if a.pred is not None:
+            res = score_predictions(a.pred, a.dataset, a.data_path, gt_depths=a.gt_depths, max_depth=a.max_depth, out_dir=out,
+                                    sequences=a.sequences, split=a.split, align=a.align, max_images=a.max_images,
+                                    progress=sys.stderr.isatty())
+        else:
+            res = run_evaluation(a.checkpoint, a.dataset, a.data_path, gt_depths=a.gt_depths, max_depth=a.max_depth,
+                                 post_process=a.post_process, height=a.height, width=a.width, out_dir=out, device=a.device,
+                                 sequences=a.sequences, split=a.split, align=a.align, batch_size=a.batch_size,
+                                 max_images=a.max_images, num_workers=a.num_workers, progress=sys.stderr.isatty(),
+                                 figures=not a.no_figures, intrinsics=a.intrinsics, save_pred=a.save_pred)
     except (ValueError, OSError) as e:                                     # FileNotFoundError, MissingDataError among them
         p.exit(2, f"depthpose-eval: error: {' '.join(str(e).split())}\n")  # one line, whatever the message holds
     print(results_to_markdown(res))
-    print(f"\nwrote {out / 'results.json'} and {out / 'results.md'}")
+    print(f"\nwrote {out / 'results.json'} and {out / 'results.md'}" + (f"; predictions in {a.save_pred}" if a.save_pred else ''))
     return 0

@@ -15,18 +15,48 @@ from .checkpoint import load_models
 from .data import MissingDataError, OdometrySnippets, resize_image
 from .inference import _EvalMode, _device_of, predict_depth_batch
 from .protocols import (DATASETS, DEFAULT_CAPS, PHOTO_KEYS, PREPARE_HINTS, _eigen_caps, _image_ext, _layout,
-                                    _odometry_root, _sequence_names, _synthetic, eval_make3d, eval_odometry,
-                                    evaluate_sequences, resolve_eigen_files)
+                                    _odometry_root, _sequence_names, _synthetic, eval_eigen_disparities, eval_make3d,
+                                    eval_odometry, eval_pose_files, evaluate_sequences, resolve_eigen_files)
 from .tables import results_to_markdown
 
 # %% auto #0
-__all__ = ['check_dataset', 'write_results', 'sample_inputs', 'prediction_figure', 'own_sequences', 'run_evaluation']
+__all__ = ['PRED_FORMATS', 'check_dataset', 'check_save_pred', 'write_results', 'sample_inputs', 'prediction_figure',
+           'own_sequences', 'run_evaluation', 'score_predictions']
 
 # %% ../nbs/36_evaluation_run.ipynb #82093c7c
 def check_dataset(name: str) -> str:
     "Helper: `name` if it is one of DATASETS, else a ValueError listing the valid ones."
     if name not in DATASETS: raise ValueError(f"unknown dataset {name!r}; valid datasets: {', '.join(DATASETS)}")
     return name
+
+def _data_folder(dataset, data_path) -> Path:
+    "Helper: `data_path` as a Path, or the MissingDataError naming the script that prepares the dataset."
+    data_path = Path(data_path)
+    if not data_path.exists():
+        raise MissingDataError(f"{dataset} dataset folder not found: '{data_path}'. To fix: {PREPARE_HINTS[dataset]}.")
+    return data_path
+
+def _caps(dataset, max_depth) -> tuple:
+    "Helper: the depth caps (m) of `dataset`: `max_depth` (one value or several), else DEFAULT_CAPS; checked positive."
+    caps = DEFAULT_CAPS[dataset] if max_depth is None else tuple(float(c) for c in np.atleast_1d(max_depth))
+    if any(not c > 0 for c in caps): raise ValueError(f"max_depth must be positive (m), got {caps}")
+    if dataset in ('synthetic', 'kitti', 'make3d') and not caps: raise ValueError("give at least one max_depth")
+    return caps
+
+def check_save_pred(dataset: str, path) -> Path:
+    """Helper: `path` checked as the place to save `dataset`'s predictions (`--save-pred`): kitti a disparity file ending in
+    .npy (monodepth2's `disps_SPLIT_split.npy` layout) or .npz; synthetic / kitti_odom / folder a folder (one KITTI pose
+    file SEQ.txt per test sequence); make3d has no exchange format."""
+    path = Path(path)
+    if dataset == 'make3d':
+        raise ValueError("--save-pred: Make3D predictions have no exchange format; it saves kitti disparities (.npy) and "
+                         "the pose files of kitti_odom, synthetic and folder tests")
+    if dataset == 'kitti' and (path.suffix not in ('.npy', '.npz') or path.is_dir()):
+        raise ValueError(f"--save-pred for kitti is a disparity file ending in .npy (monodepth2's disps_eigen_split.npy "
+                         f"layout) or .npz, got '{path}'")
+    if dataset != 'kitti' and path.exists() and not path.is_dir():
+        raise ValueError(f"--save-pred for {dataset} is a folder (one KITTI pose file SEQ.txt per test sequence); '{path}' is a file")
+    return path
 
 def _json_default(o):
     if isinstance(o, np.generic): return o.item()
@@ -103,10 +133,11 @@ def prediction_figure(depth_net, samples: list, post_process: bool = False, dept
 # %% ../nbs/36_evaluation_run.ipynb #15445ea4
 def own_sequences(depth_net, pose_net, data_path, sequences=None, height: int = 192, width: int = 640, frames: int = 0,
                   depth_range=(0.1, 100.), intrinsics=None, static_threshold=None, batch_size: int = 8, device=None,
-                  num_workers: int = 0, progress: bool = False) -> dict:
+                  num_workers: int = 0, progress: bool = False, pred_dir=None) -> dict:
     """Helper: the no-ground-truth test of the `sequences` (default all) of a folder of videos `data_path`:
     dict(photometric={sequence: PHOTO_KEYS, 'mean': pooled}, trajectories={sequence: dict(pred (N, 3) list)}).
-    `intrinsics`/`static_threshold` None: those of the folder's earlier extraction (its manifest), else the defaults."""
+    `intrinsics`/`static_threshold` None: those of the folder's earlier extraction (its manifest), else the defaults.
+    `pred_dir`: also the predicted trajectories, a KITTI pose file SEQUENCE.txt each (`protocols.write_pose_predictions`)."""
     if pose_net is None:
         raise ValueError("the test without ground truth warps each frame with the pose network, and this checkpoint has none")
     old = folder.extraction_settings(data_path)
@@ -119,7 +150,7 @@ def own_sequences(depth_net, pose_net, data_path, sequences=None, height: int = 
     if unknown: raise ValueError(f"no sequence {unknown[0]!r} in {data_path}; its sequences: {', '.join(names)}")
     tests = {s: OdometrySnippets(man['root'], [s], height, width, frame_ids=(0, 1), require_poses=False) for s in seqs}
     r = evaluate_sequences(depth_net, pose_net, tests, depth_range, 80., frames, batch_size=batch_size, device=device,
-                           num_workers=num_workers, progress=progress)
+                           num_workers=num_workers, progress=progress, pred_dir=pred_dir)
     return dict(photometric={s: {k: r[s][k] for k in PHOTO_KEYS if k in r[s]} for s in [*seqs, 'mean']},
                 trajectories={s: dict(pred=r[s]['pred_traj']) for s in seqs})
 
@@ -128,18 +159,21 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
                    post_process: bool = False, height: int | None = None, width: int | None = None, out_dir=None,
                    device: str = 'auto', sequences=None, split='eigen', align: str = 'scale', batch_size: int = 8,
                    max_images: int = 0, num_workers: int = 0, progress: bool = False, figures: bool = True,
-                   intrinsics: str | None = None) -> dict:
+                   intrinsics: str | None = None, save_pred=None) -> dict:
     """Evaluate `checkpoint` on `dataset` ('synthetic' | 'kitti' | 'kitti_odom' | 'make3d' | 'folder') at `data_path`; returns (and,
     with `out_dir`, writes as results.json / results.md, plus figures) dict(meta, and depth / depth_per_sequence / pose /
     make3d / test as the dataset has them). `dataset=None`: the run's own test, as its training evaluated it after every
     epoch (dataset, data path, resolution, test sequences, frames and depth cap from the checkpoint's configuration;
     `test` then equals the run's final metrics.json). `max_depth`: cap(s) in m (default DEFAULT_CAPS); height/width
     default to the checkpoint's config, else 192x640; `align` for t_err/r_err: 'scale' or 'sim3'. 'folder': your own
-    videos, tested with what needs no ground truth (`own_sequences`; `intrinsics` as `folder.prepare_folder` takes them)."""
+    videos, tested with what needs no ground truth (`own_sequences`; `intrinsics` as `folder.prepare_folder` takes them).
+    `save_pred`: also write the predictions in an exchange format (`check_save_pred`): kitti the disparities (monodepth2's
+    `.npy` layout, or `.npz`), the sequence tests a folder of KITTI pose files `SEQ.txt`; `score_predictions` reads them."""
     t0 = time.time()
     if dataset is not None:
         check_dataset(dataset)
         if data_path is None: raise ValueError(f"dataset {dataset!r} needs its folder: pass --data-path DIR")
+        if save_pred is not None: check_save_pred(dataset, save_pred)
     networks.check_given_sides(height, width)                      # the sizes given, before the checkpoint is read
     dev = resolve_device(device)
     depth_net, pose_net, meta = load_models(checkpoint, dev)
@@ -165,12 +199,8 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
             if not sequences:
                 raise ValueError("the run held out no sequence (-p test_sequences NAME ...), so it has no test of its own: "
                                  "pass --sequences NAME ... (sequences of its folder) or another --dataset")
-    data_path = Path(data_path)
-    if not data_path.exists():
-        raise MissingDataError(f"{dataset} dataset folder not found: '{data_path}'. To fix: {PREPARE_HINTS[dataset]}.")
-    caps = DEFAULT_CAPS[dataset] if max_depth is None else tuple(float(c) for c in np.atleast_1d(max_depth))
-    if any(not c > 0 for c in caps): raise ValueError(f"max_depth must be positive (m), got {caps}")
-    if dataset in ('synthetic', 'kitti', 'make3d') and not caps: raise ValueError("give at least one max_depth")
+    if own and save_pred is not None: check_save_pred(dataset, save_pred)
+    data_path, caps = _data_folder(dataset, data_path), _caps(dataset, max_depth)
     H, W = height or meta['height'] or 192, width or meta['width'] or 640
     size_from = 'argument' if height and width else 'checkpoint config' if meta['height'] else "default (the paper's 640x192)"
     networks.check_image_size(H, W)
@@ -181,30 +211,34 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
                          ablation=(meta['config'] or {}).get('ablation'), dataset=dataset, data_path=str(data_path),
                          height=H, width=W, size_from=size_from, depth_range=list(dr), post_process=bool(post_process),
                          max_depth=list(caps), align=align, device=str(dev), own_test=own, test_frames=frames))
+    if save_pred is not None: res['meta']['saved_predictions'] = str(save_pred)
     if dataset == 'kitti':
         res['meta'].update(split=str(split), gt_depths=None if gt_depths is None else str(gt_depths))
         res['depth'] = _eigen_caps(depth_net, data_path, gt_depths, H, W, caps, post_process, split, 1e-3, batch_size, dev,
-                                   None, dr, max_images, num_workers, progress)
+                                   None, dr, max_images, num_workers, progress, save_disps=save_pred)
     elif dataset == 'kitti_odom':
         seqs = ('09', '10') if sequences is None else sequences
         if own:
             root = _odometry_root(data_path)                  # the run's own test: the one loop, frames included
             tests = {s: OdometrySnippets(root, [s], H, W, frame_ids=(0, 1)) for s in seqs}
             res.update(_layout(depth_net, pose_net, tests, caps or (80.,), frames, post_process, align, plot_dir=plots,
-                               batch_size=batch_size, device=dev, depth_range=dr, num_workers=num_workers, progress=progress))
+                               batch_size=batch_size, device=dev, depth_range=dr, num_workers=num_workers, progress=progress,
+                               pred_dir=save_pred))
         else:
             res['pose'] = eval_odometry(pose_net, data_path, seqs, H, W, align, plot_dir=plots, batch_size=batch_size,
-                                        device=dev, num_workers=num_workers, progress=progress)
+                                        device=dev, num_workers=num_workers, progress=progress, pred_dir=save_pred)
     elif dataset == 'folder':
         res['meta'].update(intrinsics=intrinsics)
         res.update(own_sequences(depth_net, pose_net, data_path, sequences, H, W, frames, dr, intrinsics,
-                                 run.get('static_threshold') if own else None, batch_size, dev, num_workers, progress))
+                                 run.get('static_threshold') if own else None, batch_size, dev, num_workers, progress,
+                                 save_pred))
     elif dataset == 'make3d':
         res['make3d'] = eval_make3d(depth_net, data_path, H, W, post_process, caps[0], device=dev, depth_range=dr,
                                     max_images=max_images, progress=progress)
     else:
         res.update(_synthetic(depth_net, pose_net, data_path, sequences, H, W, caps, post_process, align, None, None, plots,
-                              batch_size, dev, dr, num_workers=num_workers, progress=progress, frames=frames))
+                              batch_size, dev, dr, num_workers=num_workers, progress=progress, frames=frames,
+                              pred_dir=save_pred))
     res['meta'].update(seconds=time.time() - t0, date=datetime.datetime.now().isoformat(timespec='seconds'),
                        versions=dict(depthpose_nb=__version__, torch=torch.__version__))
     if out_dir is not None:
@@ -215,4 +249,36 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
                               post_process, dr).savefig(f, dpi=90)
             res['meta']['predictions_figure'] = str(f)
             write_results(res, out_dir)                # again, now naming the figure
+    return res
+
+# %% ../nbs/36_evaluation_run.ipynb #e5b08df1
+PRED_FORMATS = {'kitti': "disparities, monodepth2's .npy layout", 'kitti_odom': 'KITTI pose files', 'synthetic': 'KITTI pose files'}
+
+def score_predictions(pred, dataset: str, data_path, gt_depths=None, max_depth=None, out_dir=None, sequences=None,
+                      split='eigen', align: str = 'scale', max_images: int = 0, progress: bool = False) -> dict:
+    """Score predictions made elsewhere, with no network: on 'kitti' `pred` is a disparity file in monodepth2's layout
+    (`protocols.eval_eigen_disparities`; caps, split and `max_images` as `run_evaluation` takes them), on 'kitti_odom' /
+    'synthetic' a folder of KITTI pose files SEQ.txt (`protocols.eval_pose_files`, pose only; test sequences as
+    `run_evaluation` picks them). Returns (and, with `out_dir`, writes as results.json / results.md, with the trajectory
+    plots) dict(meta, depth | pose)."""
+    t0 = time.time()
+    if dataset not in PRED_FORMATS:
+        raise ValueError(f"scoring saved predictions needs dataset kitti (a disparity file) or kitti_odom / synthetic (a folder "
+                         f"of KITTI pose files), got {dataset!r}")
+    if data_path is None: raise ValueError(f"dataset {dataset!r} needs its folder: pass --data-path DIR")
+    data_path = _data_folder(dataset, data_path)
+    res = dict(meta=dict(pred=str(pred), pred_format=PRED_FORMATS[dataset], dataset=dataset, data_path=str(data_path)))
+    if dataset == 'kitti':
+        caps = _caps(dataset, max_depth)
+        res['meta'].update(split=str(split), gt_depths=None if gt_depths is None else str(gt_depths), max_depth=list(caps),
+                           max_images=max_images)
+        res['depth'] = eval_eigen_disparities(pred, data_path, gt_depths, caps, split, 1e-3, max_images, progress)
+    else:
+        root = _odometry_root(data_path) if dataset == 'kitti_odom' else data_path
+        seqs = _sequence_names(root, sequences if sequences is not None or dataset == 'synthetic' else ('09', '10'))
+        res['meta'].update(align=align, sequences=seqs)
+        res['pose'] = eval_pose_files(pred, root, seqs, align, plot_dir=None if out_dir is None else Path(out_dir) / 'figures')
+    res['meta'].update(seconds=time.time() - t0, date=datetime.datetime.now().isoformat(timespec='seconds'),
+                       versions=dict(depthpose_nb=__version__, numpy=np.__version__))
+    if out_dir is not None: write_results(res, out_dir)
     return res

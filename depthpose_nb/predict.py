@@ -14,7 +14,7 @@ from tqdm import tqdm
 from . import evaluation, geometry, networks
 from .checkpoint import load_models
 from .config import resolve_device
-from .data import resize_image
+from .data import resize_image, write_kitti_poses
 from .media import NO_INTRINSICS, colorize_depth, iter_frames, list_inputs, read_intrinsics
 from .inference import predict_depth_batch, resize_depth
 
@@ -62,8 +62,9 @@ def run_stream(gen) -> tuple:
 
 # %% ../nbs/23_predict.ipynb #67b70df4
 def write_kitti_trajectory(path, poses):
-    "`(N, 4, 4)` camera-to-world poses -> KITTI's poses format: one line per frame, the top 3x4 rows, 12 numbers."
-    Path(path).write_text(''.join(' '.join(f'{v:.9e}' for v in P[:3].reshape(-1)) + '\n' for P in np.asarray(poses)))
+    """`(N, 4, 4)` camera-to-world poses -> KITTI's poses format: one line per frame, the top 3x4 rows, 12 numbers
+    (`data.write_kitti_poses`, the package's one KITTI pose writer, which `data.read_kitti_poses` reads back)."""
+    write_kitti_poses(path, poses)
 
 def trajectory_plot(poses, path, title=''):
     "Top view (x, z) of camera positions `(N, 4, 4)` to the PNG `path`."

@@ -4,7 +4,7 @@
 
 # %% ../nbs/34_protocols.ipynb #c5bead94
 from __future__ import annotations
-import json
+import io, json, zipfile
 from pathlib import Path
 import numpy as np
 import torch
@@ -13,12 +13,15 @@ from tqdm import tqdm
 
 from . import evaluation, geometry, kitti, make3d, photometric
 from .inference import _EvalMode, _device_of, predict_depth_batch, resize_depth
-from .data import MissingDataError, OdometrySnippets, read_depth_png, read_mask_png, resize_image
+from .data import (MissingDataError, OdometrySnippets, atomic_write, read_depth_png, read_image2_calib,
+                               read_kitti_poses, read_mask_png, resize_image, write_kitti_poses)
 
 # %% auto #0
-__all__ = ['DATASETS', 'DEFAULT_CAPS', 'PREPARE_HINTS', 'PHOTO_KEYS', 'MOVING_KEYS', 'POSE_KEYS', 'DEPTH_KEYS',
-           'resolve_eigen_files', 'eval_eigen', 'pose_metrics', 'plot_trajectory', 'run_sequence', 'eval_odometry',
-           'pair_photometric_sums', 'photometric_test', 'evaluate_sequences', 'eval_synthetic', 'eval_make3d']
+__all__ = ['DATASETS', 'DEFAULT_CAPS', 'PREPARE_HINTS', 'DISPARITY_KEY', 'PHOTO_KEYS', 'MOVING_KEYS', 'POSE_KEYS', 'DEPTH_KEYS',
+           'resolve_eigen_files', 'eval_eigen', 'write_disparities', 'read_disparities', 'eval_eigen_disparities',
+           'pose_metrics', 'plot_trajectory', 'run_sequence', 'eval_odometry', 'camera0_poses', 'camera2_relative',
+           'write_pose_predictions', 'read_pose_predictions', 'eval_pose_files', 'pair_photometric_sums',
+           'photometric_test', 'evaluate_sequences', 'eval_synthetic', 'eval_make3d']
 
 # %% ../nbs/34_protocols.ipynb #6c33d7cf
 DATASETS = ('synthetic', 'kitti', 'kitti_odom', 'make3d', 'folder')
@@ -79,32 +82,49 @@ def _image_ext(root, entries, img_ext=None) -> str:
     jpeg_only = not kitti.raw_file(root, f, i, s).is_file() and kitti.raw_file(root, f, i, s, img_ext='.jpg').is_file()
     return '.jpg' if jpeg_only else '.png'
 
-def _eigen_caps(depth_net, kitti_root, gt_depths_path=None, height=192, width=640, caps=(80.,), post_process=False,
-                split='eigen', min_depth=1e-3, batch_size=8, device=None, img_ext=None, depth_range=(0.1, 100.),
-                max_images=0, num_workers=0, progress=False) -> dict:
-    "Helper: one pass of the Eigen evaluation scoring every cap in `caps`: {'80': metrics, '50': metrics, ...}."
-    root, split_file, gt_file = resolve_eigen_files(kitti_root, split, gt_depths_path)
-    entries = kitti.read_split(split_file)
-    n_split = len(entries)
-    if max_images: entries = entries[:max_images]
-    ds = kitti.KittiRawSnippets(root, entries, height, width, frame_ids=(0,), img_ext=_image_ext(root, entries, img_ext))
-    dev, per = _device_of(depth_net, device), {float(c): [] for c in caps}
-    with np.load(gt_file) as z, _EvalMode(depth_net):
+def _eigen_score(depths, gt_file, split_file, n_split: int, caps=(80.,), min_depth=1e-3) -> dict:
+    """Helper: the Table I scoring of predicted depths `depths` (an iterable of `(h, w)` float64 maps, m up to scale, in
+    the split's order, any h x w), against the GT maps of `gt_file` (one per line of the split, `n_split`): each resized
+    to its GT map in disparity (`resize_depth`), Garg crop, valid GT in (min_depth, cap), median scaling, for every cap:
+    {'80': metrics, '50': metrics, ...}. The GT file is checked before the first depth is drawn from `depths`."""
+    per = {float(c): [] for c in caps}
+    with np.load(gt_file) as z:
         keys = sorted(k for k in z.files if k.startswith('depth_'))
         if not keys: kitti.load_gt_depths(gt_file)                  # raises its explanation (e.g. a monodepth2 file)
         if len(keys) != n_split:
             raise ValueError(f"{gt_file} holds {len(keys)} depth maps but the split {split_file} has {n_split} lines; "
                              "re-export the GT for this split with kitti.export_gt_depths")
-        i = 0
-        for batch in tqdm(DataLoader(ds, batch_size=batch_size, shuffle=False, num_workers=num_workers),
-                          disable=not progress, desc='KITTI Eigen'):
-            depth = predict_depth_batch(depth_net, batch['images'][:, 0].to(dev), post_process, *depth_range)
-            for d in depth[:, 0].double().cpu().numpy():
-                gt = z[keys[i]]; i += 1
-                pred = resize_depth(d, *gt.shape)
-                for c in per:
-                    per[c].append(evaluation.depth_metrics(gt, pred, min_depth=min_depth, max_depth=c, crop='garg'))
+        for key, d in zip(keys, depths):
+            gt = z[key]
+            pred = resize_depth(d, *gt.shape)
+            for c in per:
+                per[c].append(evaluation.depth_metrics(gt, pred, min_depth=min_depth, max_depth=c, crop='garg'))
     return {_cap_key(c): _summarise(v) for c, v in per.items()}
+
+def _eigen_caps(depth_net, kitti_root, gt_depths_path=None, height=192, width=640, caps=(80.,), post_process=False,
+                split='eigen', min_depth=1e-3, batch_size=8, device=None, img_ext=None, depth_range=(0.1, 100.),
+                max_images=0, num_workers=0, progress=False, save_disps=None) -> dict:
+    """Helper: one pass of the Eigen evaluation scoring every cap in `caps`: {'80': metrics, '50': metrics, ...}.
+    `save_disps`: also write the network's disparities there (`write_disparities`: monodepth2's exchange layout)."""
+    root, split_file, gt_file = resolve_eigen_files(kitti_root, split, gt_depths_path)
+    entries = kitti.read_split(split_file)
+    n_split = len(entries)
+    if max_images: entries = entries[:max_images]
+    ds = kitti.KittiRawSnippets(root, entries, height, width, frame_ids=(0,), img_ext=_image_ext(root, entries, img_ext))
+    dev, kept = _device_of(depth_net, device), []
+    def depths():                                        # drawn by _eigen_score, one batch at a time
+        with _EvalMode(depth_net):
+            for batch in tqdm(DataLoader(ds, batch_size=batch_size, shuffle=False, num_workers=num_workers),
+                              disable=not progress, desc='KITTI Eigen'):
+                disp = predict_depth_batch(depth_net, batch['images'][:, 0].to(dev), post_process, return_disp=True)
+                scaled, depth = photometric.disp_to_depth(disp, *depth_range)      # as predict_depth_batch maps it
+                if save_disps is not None: kept.append(scaled[:, 0].float().cpu().numpy())
+                yield from depth[:, 0].double().cpu().numpy()
+    gen = depths()
+    try: out = _eigen_score(gen, gt_file, split_file, n_split, caps, min_depth)
+    finally: gen.close()                                 # a failed scoring leaves the network in its own mode at once
+    if save_disps is not None: write_disparities(save_disps, np.concatenate(kept))
+    return out
 
 def eval_eigen(depth_net, kitti_root, gt_depths_path=None, height: int = 192, width: int = 640, max_depth: float = 80.,
                post_process: bool = False, split='eigen', min_depth: float = 1e-3, batch_size: int = 8, device=None,
@@ -115,6 +135,71 @@ def eval_eigen(depth_net, kitti_root, gt_depths_path=None, height: int = 192, wi
     each GT map in disparity (bilinear). `depth_range`: the network's (min_depth, max_depth) for `disp_to_depth`."""
     return _eigen_caps(depth_net, kitti_root, gt_depths_path, height, width, (max_depth,), post_process, split,
                        min_depth, batch_size, device, img_ext, depth_range, max_images, progress=progress)[_cap_key(max_depth)]
+
+# %% ../nbs/34_protocols.ipynb #005bcb7a
+DISPARITY_KEY = 'disps'                 # the array of an .npz disparity file
+
+def write_disparities(path, disps) -> Path:
+    """Write disparities `(N, H, W)` (the scaled disparity of `photometric.disp_to_depth`, 1/m up to scale, at network
+    resolution, in the split's order) as float32 in monodepth2's exchange layout: `.npy` (`np.save`, the file its
+    `--save_pred_disps` writes as `disps_SPLIT_split.npy`) or `.npz` (the array under the key 'disps'), atomically."""
+    path, d = Path(path), np.asarray(disps, dtype=np.float32)
+    if d.ndim != 3: raise ValueError(f"disparities must be an (N, H, W) array, got shape {d.shape}")
+    buf = io.BytesIO()
+    if path.suffix == '.npy': np.save(buf, d)
+    elif path.suffix == '.npz': np.savez(buf, **{DISPARITY_KEY: d})
+    else: raise ValueError(f"{path}: a disparity file ends in .npy (monodepth2's layout) or .npz (key '{DISPARITY_KEY}')")
+    atomic_write(path, buf.getvalue())
+    return path
+
+def _load_array(path):
+    "Helper: the array of an .npy file, or of an .npz file (its 'disps', else its only array); ValueError if neither."
+    with open(path, 'rb') as f: magic = f.read(6)
+    if magic != b'\x93NUMPY' and magic[:4] != b'PK\x03\x04':
+        raise ValueError(f"'{path}' is not a NumPy .npy / .npz file (monodepth2 writes its disparities with np.save)")
+    try:
+        z = np.load(path, allow_pickle=False)
+        if not isinstance(z, np.lib.npyio.NpzFile): return z
+        with z:
+            names = list(z.files)
+            if DISPARITY_KEY in names or len(names) == 1: return z[DISPARITY_KEY if DISPARITY_KEY in names else names[0]]
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as e:
+        raise ValueError(f"cannot read '{path}' as a NumPy array: {e}") from None
+    raise ValueError(f"{path}: an .npz disparity file holds the array '{DISPARITY_KEY}' (or a single array); it has "
+                     f"{', '.join(names) or 'none'}")
+
+def read_disparities(path) -> np.ndarray:
+    """Read a disparity file in monodepth2's exchange layout (`write_disparities`) -> `(N, H, W)` float32 (float64 kept),
+    checked: N x H x W, floats, every value finite and > 0 (a disparity is an inverse depth)."""
+    path = Path(path)
+    if not path.is_file(): raise FileNotFoundError(f"disparity file not found: '{path}'" + (" (a folder)" if path.is_dir() else ""))
+    d = _load_array(path)
+    if d.ndim != 3 or 0 in d.shape:
+        raise ValueError(f"{path}: disparities must be an (N, H, W) array (N maps at network resolution), got shape {d.shape}")
+    if d.dtype not in (np.float32, np.float64): raise ValueError(f"{path}: disparities must be float32 (or float64), got {d.dtype}")
+    for bad, what in ((~np.isfinite(d), 'NaN or inf'), (d <= 0, 'a disparity <= 0 (disparities are inverse depths, > 0)')):
+        per_map = bad.any(axis=(1, 2))
+        if per_map.any():
+            i = int(np.argmax(per_map))
+            raise ValueError(f"{path}: disparity map {i} (split line {i + 1}) holds {what}; {int(per_map.sum())} of {len(d)} maps do")
+    return d
+
+def eval_eigen_disparities(disp_file, kitti_root, gt_depths_path=None, caps=(80.,), split='eigen', min_depth: float = 1e-3,
+                           max_images: int = 0, progress: bool = False) -> dict:
+    """Table I protocol on disparities predicted elsewhere (`read_disparities`: monodepth2's `disps_SPLIT_split.npy`, or
+    `depthpose-eval --save-pred`'s file): {cap: metrics}, scored by `_eigen_score` as `eval_eigen` scores a network, each
+    map's depth being 1/disparity in the file's precision. The file holds one map per split line; with `max_images`, its
+    first `max_images` are scored (a file of that many maps, or of the whole split)."""
+    root, split_file, gt_file = resolve_eigen_files(kitti_root, split, gt_depths_path)
+    n_split = len(kitti.read_split(split_file))
+    n = min(max_images, n_split) if max_images else n_split
+    d = read_disparities(disp_file)
+    if len(d) not in (n, n_split):
+        raise ValueError(f"{disp_file} holds {len(d)} disparity maps but the split {split_file} has {n_split} lines"
+                         + (f" (max_images {max_images}: {n} scored)" if n != n_split else "")
+                         + "; the file needs one map per split line, in the split's order")
+    depths = (np.reciprocal(x).astype(np.float64) for x in tqdm(d[:n], disable=not progress, desc='KITTI Eigen (file)'))
+    return _eigen_score(depths, gt_file, split_file, n_split, caps, min_depth)
 
 # %% ../nbs/34_protocols.ipynb #d13cdb5c
 def pose_metrics(gt_w, pred_rel, align: str = 'scale', lengths=None, step: int | None = None, snippet_lengths=(3, 5)) -> dict:
@@ -207,11 +292,12 @@ def _odometry_root(root):
 
 def eval_odometry(pose_net, odom_root, sequences=('09', '10'), height: int = 192, width: int = 640, align: str = 'scale',
                   lengths=None, step: int | None = None, plot_dir=None, batch_size: int = 8, device=None,
-                  num_workers: int = 0, progress: bool = False) -> dict:
+                  num_workers: int = 0, progress: bool = False, pred_dir=None) -> dict:
     """Table II + KITTI odometry protocol on `odom_root` (ROOT/sequences/NN/image_2, ROOT/poses/NN.txt; or the folder
     holding `dataset/`): {sequence: `pose_metrics(...)`} with snippet ATE over 3 and 5 frames (mean, std; m) and t_err (%) /
     r_err (deg/100 m) after `align` ('scale' default, or 'sim3'). Images resized to (height, width). With `plot_dir`, a
-    trajectory plot `trajectory_NN.png` per sequence (path in the result's `trajectory_plot`)."""
+    trajectory plot `trajectory_NN.png` per sequence (path in the result's `trajectory_plot`). With `pred_dir`, the
+    predicted trajectory of each sequence as a KITTI pose file `pred_dir/NN.txt` (`write_pose_predictions`)."""
     if align not in ('scale', 'sim3'): raise ValueError(f"align must be 'scale' or 'sim3', got {align!r}")
     root = _odometry_root(odom_root)
     sequences = [sequences] if isinstance(sequences, str) else list(sequences)
@@ -223,6 +309,70 @@ def eval_odometry(pose_net, odom_root, sequences=('09', '10'), height: int = 192
         _, rel = run_sequence(None, pose_net, ds, batch_size=batch_size, device=device, num_workers=num_workers,
                                progress=progress, desc=f'odometry {s}')
         gt_w = _gt_cam_poses(ds, s)
+        res[s] = pose_metrics(gt_w, rel, align, lengths, step)
+        if pred_dir is not None: write_pose_predictions(pred_dir, s, rel, ds.info[s]['T_c_0'])
+        if plot_dir is not None:
+            f = Path(plot_dir) / f'trajectory_{s}.png'
+            plot_trajectory(gt_w, rel, f, f'sequence {s}'); res[s]['trajectory_plot'] = str(f)
+    return res
+
+# %% ../nbs/34_protocols.ipynb #d9d2aeea
+def camera0_poses(rel, T_c_0) -> np.ndarray:
+    """Predicted relative poses of camera 2 (the images') `T_{t<-t+1}` `(N-1,4,4)` -> `(N,4,4)` camera-0 camera-to-world
+    poses in the first camera-0 frame, KITTI's convention: `inv(T_c_0) @ P_t @ T_c_0`, `P = evaluation.accumulate_poses(rel)`."""
+    T = np.asarray(T_c_0, dtype=np.float64)
+    return np.linalg.inv(T) @ evaluation.accumulate_poses(rel) @ T
+
+def camera2_relative(poses_c0, T_c_0) -> np.ndarray:
+    """`(N,4,4)` camera-0 camera-to-world poses (a KITTI pose file, any world frame) -> `(N-1,4,4)` camera-2 relative poses
+    `T_{t<-t+1} = T_c_0 @ inv(Q_t) @ Q_{t+1} @ inv(T_c_0)`, what `pose_metrics` takes (`camera0_poses` undone)."""
+    T = np.asarray(T_c_0, dtype=np.float64)
+    return T @ evaluation.relative_poses(poses_c0) @ np.linalg.inv(T)
+
+def write_pose_predictions(folder, sequence, rel, T_c_0) -> Path:
+    "Helper: write `folder/SEQUENCE.txt`, the KITTI pose file (`data.write_kitti_poses`) of `camera0_poses(rel, T_c_0)`."
+    f = Path(folder) / f'{sequence}.txt'
+    write_kitti_poses(f, camera0_poses(rel, T_c_0))
+    return f
+
+def read_pose_predictions(path) -> np.ndarray:
+    """Read a predicted KITTI pose file (`data.read_kitti_poses`: 12 finite numbers a line) -> `(N,4,4)`, checked to hold
+    rigid transforms (rotation part orthonormal to 1e-3, determinant +1)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"pose file not found: '{path}' (a folder of predictions holds one KITTI pose file "
+                                "SEQUENCE.txt per test sequence)")
+    Q = read_kitti_poses(path)
+    R = Q[:, :3, :3]
+    bad = (np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2)) > 1e-3) | (np.linalg.det(R) < 0)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"{path}: pose {i + 1}'s 3x3 part is not a rotation (R^T R != I or det R < 0); a KITTI pose line is "
+                         "the row-major [R | t] of a camera-to-world pose")
+    return Q
+
+def eval_pose_files(pred_dir, root, sequences=('09', '10'), align: str = 'scale', lengths=None, step: int | None = None,
+                    plot_dir=None) -> dict:
+    """Table II + KITTI odometry protocol on trajectories predicted elsewhere: `pred_dir/SEQ.txt` per sequence (camera-0
+    KITTI pose files, as `write_pose_predictions` and the KITTI devkit have them) against the ground truth of `root`
+    (ROOT/poses/SEQ.txt and ROOT/sequences/SEQ/calib.txt; no images needed): {sequence: `pose_metrics(...)`}, what
+    `eval_odometry` gives a network with the same relative poses. `plot_dir`: a trajectory plot per sequence."""
+    if align not in ('scale', 'sim3'): raise ValueError(f"align must be 'scale' or 'sim3', got {align!r}")
+    pred_dir, root = Path(pred_dir), Path(root)
+    if not pred_dir.is_dir():
+        raise FileNotFoundError(f"folder of predicted pose files not found: '{pred_dir}'" +
+                                (" (a file: give the folder holding SEQ.txt)" if pred_dir.is_file() else ""))
+    res = {}
+    for s in ([sequences] if isinstance(sequences, str) else list(sequences)):
+        gt_file = root / 'poses' / f'{s}.txt'
+        if not gt_file.is_file(): raise MissingDataError(f"ground-truth poses of sequence {s} not found: '{gt_file}'")
+        _, T_c_0 = read_image2_calib(root / 'sequences' / s / 'calib.txt')
+        gt_w = read_kitti_poses(gt_file) @ np.linalg.inv(T_c_0)             # camera 2's, as `_gt_cam_poses`
+        Q = read_pose_predictions(pred_dir / f'{s}.txt')
+        if len(Q) != len(gt_w):
+            raise ValueError(f"{pred_dir / f'{s}.txt'} has {len(Q)} poses but sequence {s} has {len(gt_w)} frames ({gt_file}); "
+                             "a KITTI pose file has one line per frame")
+        rel = camera2_relative(Q, T_c_0)
         res[s] = pose_metrics(gt_w, rel, align, lengths, step)
         if plot_dir is not None:
             f = Path(plot_dir) / f'trajectory_{s}.png'
@@ -302,7 +452,7 @@ DEPTH_KEYS = (*evaluation.METRIC_KEYS, 'ratio_mean', 'ratio_std', 'ratio_median'
 def evaluate_sequences(depth_net, pose_net, tests: dict, depth_range=(0.1, 100.), max_depth: float = 80., frames: int = 0,
                        post_process: bool = False, align: str = 'scale', lengths=None, step: int | None = None,
                        batch_size: int = 8, device=None, num_workers: int = 0, progress: bool = False,
-                       min_depth: float = 1e-3, plot_dir=None) -> dict:
+                       min_depth: float = 1e-3, plot_dir=None, pred_dir=None) -> dict:
     """The one test loop: the evaluation after every epoch of `training.train` and `depthpose-eval` on the synthetic or
     KITTI-odometry test sequences. `tests` = {sequence: `OdometrySnippets(root, [sequence], H, W, frame_ids=(0, 1))`}; of
     each, the first `frames` pairs (0 = all), i.e. frames 0..n. Depth, where the sequence has GT: the prediction of every
@@ -313,7 +463,8 @@ def evaluate_sequences(depth_net, pose_net, tests: dict, depth_range=(0.1, 100.)
     pixels (`evaluation.region_depth_metrics` under each frame's median scaling, pooled over pixels; `*_pixels` counts)
     and the 5-frame ATE of snippets with and without moving objects (`evaluation.split_snippet_errors`; `*_snippets`
     counts); in 'mean' pooled over the pixels and snippets of all sequences.
-    With `plot_dir`, a top-view trajectory plot per sequence (`trajectory_plot`: its path).
+    With `plot_dir`, a top-view trajectory plot per sequence (`trajectory_plot`: its path); with `pred_dir`, the predicted
+    trajectory of each sequence tested as a KITTI pose file `pred_dir/SEQUENCE.txt` (`write_pose_predictions`).
     A sequence without ground-truth poses (`has_poses` False: your own videos, `25_folder`) gets what needs no ground
     truth: `pred_traj` and `photometric_test`'s PHOTO_KEYS (in 'mean' pooled over pixels)."""
     res, pooled, regions = {}, [], {s: dict(moving=[], static=[]) for s in tests}
@@ -323,6 +474,7 @@ def evaluate_sequences(depth_net, pose_net, tests: dict, depth_range=(0.1, 100.)
         depths, rel = run_sequence(depth_net if ds.has_depth else None, pose_net, ds, post_process, depth_range, batch_size,
                                    device, num_workers, progress, f'test {s}', max_frames=n)
         r, masks = {}, _moving_masks(ds, s, n + 1)
+        if rel is not None and pred_dir is not None: write_pose_predictions(pred_dir, s, rel, ds.info[s]['T_c_0'])
         if depths:
             per = []
             for t, d in enumerate(depths):
@@ -369,12 +521,13 @@ def evaluate_sequences(depth_net, pose_net, tests: dict, depth_range=(0.1, 100.)
     return res
 
 def _layout(depth_net, pose_net, tests, caps, frames=0, post_process=False, align='scale', lengths=None, step=None,
-            plot_dir=None, batch_size=8, device=None, depth_range=(0.1, 100.), min_depth=1e-3, num_workers=0, progress=False):
+            plot_dir=None, batch_size=8, device=None, depth_range=(0.1, 100.), min_depth=1e-3, num_workers=0, progress=False,
+            pred_dir=None):
     """Helper: `evaluate_sequences` for every cap in `caps` (pose once), laid out as results.json has it (`trajectories`:
     {sequence: dict(pred, gt)}, the camera positions `(N, 3)` of the test, as lists)."""
     by_cap = {float(c): evaluate_sequences(depth_net, pose_net if i == 0 else None, tests, depth_range, c, frames, post_process,
                                            align, lengths, step, batch_size, device, num_workers, progress, min_depth,
-                                           plot_dir if i == 0 else None)
+                                           plot_dir if i == 0 else None, pred_dir if i == 0 else None)
               for i, c in enumerate(caps)}
     first = by_cap[float(caps[0])]
     depth_keys = lambda r: {k: r[k] for k in DEPTH_KEYS if k in r}
@@ -390,8 +543,8 @@ def _layout(depth_net, pose_net, tests, caps, frames=0, post_process=False, alig
 
 def _synthetic(depth_net, pose_net, root, sequences=None, height=96, width=320, caps=(80.,), post_process=False,
                align='scale', lengths=None, step=None, plot_dir=None, batch_size=8, device=None, depth_range=(0.1, 100.),
-               min_depth=1e-3, num_workers=0, progress=False, frames: int = 0) -> dict:
-    "Helper: depth (every cap in `caps`) and pose metrics on the test sequences; see `eval_synthetic`."
+               min_depth=1e-3, num_workers=0, progress=False, frames: int = 0, pred_dir=None) -> dict:
+    "Helper: depth (every cap in `caps`) and pose metrics on the test sequences; see `eval_synthetic` (`pred_dir`: `_layout`'s)."
     root = Path(root)
     if not root.is_dir(): raise MissingDataError(f"synthetic benchmark folder not found: '{root}'. To fix: {PREPARE_HINTS['synthetic']}.")
     tests = {s: OdometrySnippets(root, [s], height, width, frame_ids=(0, 1)) for s in _sequence_names(root, sequences)}
@@ -400,7 +553,7 @@ def _synthetic(depth_net, pose_net, root, sequences=None, height=96, width=320, 
             raise MissingDataError(f"sequence {s} has no ground-truth depth folder '{ds.info[s]['dir'] / 'depth_2'}'; the "
                                    "synthetic benchmark always has one: re-render it, or use dataset 'kitti_odom' for pose only")
     return _layout(depth_net, pose_net, tests, caps, frames, post_process, align, lengths, step, plot_dir, batch_size, device,
-                   depth_range, min_depth, num_workers, progress)
+                   depth_range, min_depth, num_workers, progress, pred_dir)
 
 def eval_synthetic(depth_net, pose_net, root, sequences=None, height: int = 96, width: int = 320, max_depth: float = 80.,
                    post_process: bool = False, align: str = 'scale', lengths=None, step: int | None = None, plot_dir=None,

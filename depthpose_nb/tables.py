@@ -70,6 +70,7 @@ def _pick(rows, paper_rows):
     return [] if paper_rows == 'none' else [r for r in rows if paper_rows == 'all' or _own(r['method'])]
 
 def _ours_label(meta):
+    if meta.get('pred'): return f"**these predictions** ({Path(meta['pred']).name})"      # scored from a file (--pred)
     name = Path(meta.get('checkpoint', 'checkpoint')).name
     return f"**this checkpoint** ({name}{', p-p' if meta.get('post_process') else ', w/o p-p'})"
 
@@ -133,11 +134,14 @@ def results_to_markdown(results: dict, paper_rows: str = 'own') -> str:
     (`PAPER_TABLES`) where they measure the same thing. paper_rows: 'own' (Ours + Monodepth2), 'all' or 'none'."""
     _pick([], paper_rows)
     meta = results.get('meta', {})
-    head = ['# depthpose_nb evaluation', '',
-            f"checkpoint `{meta.get('checkpoint', '?')}` (epoch {meta.get('epoch')}, step {meta.get('step')}, "
-            f"architecture {meta.get('architecture')}); dataset `{meta.get('dataset', '?')}` at `{meta.get('data_path', '?')}`; "
-            f"input {meta.get('width')}x{meta.get('height')}; post-processing {'on' if meta.get('post_process') else 'off'}; "
-            f"device {meta.get('device')}; {_f(meta.get('seconds'), 1)} s.", '']
+    where = f"dataset `{meta.get('dataset', '?')}` at `{meta.get('data_path', '?')}`"
+    if meta.get('pred'):
+        what = f"predictions `{meta['pred']}` ({meta.get('pred_format')}, scored without a network); {where}"
+    else:
+        what = (f"checkpoint `{meta.get('checkpoint', '?')}` (epoch {meta.get('epoch')}, step {meta.get('step')}, "
+                f"architecture {meta.get('architecture')}); {where}; input {meta.get('width')}x{meta.get('height')}; "
+                f"post-processing {'on' if meta.get('post_process') else 'off'}; device {meta.get('device')}")
+    head = ['# depthpose_nb evaluation', '', f"{what}; {_f(meta.get('seconds'), 1)} s.", '']
     parts = []
     if 'depth' in results: parts += ['## Depth (layout of Table I)', '', _depth_markdown(results, paper_rows), '']
     if 'pose' in results: parts += ['## Pose (layout of Table II)', '', _pose_markdown(results, paper_rows), '']

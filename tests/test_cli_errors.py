@@ -21,7 +21,8 @@ def console_scripts() -> dict:
 
 
 # Each case: (script, arguments, a text stderr must hold, or None). In the arguments, {ckpt} is a small valid checkpoint,
-# {img} a small image, {tmp} the test's own folder (nothing in it unless the case puts it there), {dir} a folder there.
+# {img} a small image, {tmp} the test's own folder (nothing in it unless the case puts it there), {dir} a folder there;
+# {eigen}, {odom}, {pred}: depthpose-eval's data and prediction files (`inputs`).
 CASES = [
     # depthpose-train: the settings are checked before any data or network. Every case names KITTI data that is not there
     # (TRAIN_SAFE), so that a check that is missing fails on the data, not by rendering the synthetic benchmark and training
@@ -56,6 +57,27 @@ CASES = [
     ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{dir}', '--num-workers', '-1'], '--num-workers'),
     ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{dir}', '--max-depth', '-80'], 'max_depth'),
     ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'synthetic', '--data-path', '{dir}', '--device', 'tpu'], 'device'),
+    # depthpose-eval --pred / --save-pred: {eigen} is a KITTI Eigen fixture (3 split lines), {odom} a KITTI odometry one
+    # (sequence 09, 5 frames), {pred} a folder of prediction files, good and bad (see `inputs`)
+    ('depthpose-eval', ['--dataset', 'kitti', '--data-path', '{eigen}'], 'give --checkpoint CKPT'),
+    ('depthpose-eval', ['--pred', '{pred}/good.npy', '--checkpoint', '{ckpt}', '--dataset', 'kitti', '--data-path', '{eigen}'],
+     '--checkpoint does not apply'),
+    ('depthpose-eval', ['--pred', '{pred}/good.npy', '--data-path', '{eigen}'], '--pred needs --dataset'),
+    ('depthpose-eval', ['--pred', '{pred}/good.npy', '--dataset', 'make3d', '--data-path', '{eigen}'], 'needs dataset kitti'),
+    ('depthpose-eval', ['--pred', '{tmp}/none.npy', '--dataset', 'kitti', '--data-path', '{eigen}'], 'disparity file not found'),
+    ('depthpose-eval', ['--pred', '{pred}/text.npy', '--dataset', 'kitti', '--data-path', '{eigen}'], 'is not a NumPy .npy / .npz file'),
+    ('depthpose-eval', ['--pred', '{pred}/flat.npy', '--dataset', 'kitti', '--data-path', '{eigen}'], 'must be an (N, H, W) array'),
+    ('depthpose-eval', ['--pred', '{pred}/four.npy', '--dataset', 'kitti', '--data-path', '{eigen}'], 'holds 4 disparity maps but the split'),
+    ('depthpose-eval', ['--pred', '{pred}/nan.npy', '--dataset', 'kitti', '--data-path', '{eigen}'], 'holds NaN or inf'),
+    ('depthpose-eval', ['--pred', '{pred}/neg.npy', '--dataset', 'kitti', '--data-path', '{eigen}'], 'holds a disparity <= 0'),
+    ('depthpose-eval', ['--pred', '{pred}/cols', '--dataset', 'kitti_odom', '--data-path', '{odom}', '--sequences', '09'],
+     'expected 12 numbers'),
+    ('depthpose-eval', ['--pred', '{pred}/lines', '--dataset', 'kitti_odom', '--data-path', '{odom}', '--sequences', '09'],
+     'has 4 poses but sequence 09 has 5 frames'),
+    ('depthpose-eval', ['--pred', '{tmp}/no_poses', '--dataset', 'kitti_odom', '--data-path', '{odom}', '--sequences', '09'],
+     'folder of predicted pose files not found'),
+    ('depthpose-eval', ['--checkpoint', '{ckpt}', '--dataset', 'kitti', '--data-path', '{eigen}', '--save-pred', '{tmp}/d.txt'],
+     'ending in .npy'),
     # depthpose-predict
     ('depthpose-predict', ['{tmp}/missing.png', '--checkpoint', '{ckpt}', '--out', '{tmp}/o'], 'input not found'),
     ('depthpose-predict', ['{img}', '--checkpoint', '{tmp}/none.pt', '--out', '{tmp}/o'], 'checkpoint not found'),
@@ -97,15 +119,27 @@ def test_every_console_script_has_cases():
 
 @pytest.fixture(scope='module')
 def inputs(tmp_path_factory):
-    "A small valid checkpoint (64x64) and a small PNG, shared by the cases."
+    """A small valid checkpoint (64x64) and a small PNG, shared by the cases; for depthpose-eval --pred, a KITTI Eigen
+    fixture, a KITTI odometry fixture and prediction files: good.npy (3 maps, as the split), and bad ones."""
     import cv2, numpy as np
-    from depthpose_nb import checkpoint, config
+    from depthpose_nb import checkpoint, config, fixtures
+    from depthpose_nb.data import write_kitti_poses
     root = tmp_path_factory.mktemp('cli_inputs')
     cfg = config.validate(dict(height=64, width=64, progress=False))
     dn, pn = checkpoint.build_networks(checkpoint.architecture(cfg))
     ckpt = checkpoint.save_checkpoint(root / 'last.pt', cfg, dn, pn)
     img = root / 'frame.png'; cv2.imwrite(str(img), np.zeros((64, 64, 3), np.uint8))
-    return dict(ckpt=str(ckpt), img=str(img))
+    eigen = fixtures.write_eigen_fixture(root / 'kitti')['root']
+    gt_poses = fixtures.write_odometry_sequence(root / 'odom', '09', n_frames=5)
+    pred = root / 'pred'; pred.mkdir()
+    good = np.full((3, 16, 48), 0.5, np.float32)
+    np.save(pred / 'good.npy', good); np.save(pred / 'flat.npy', good[0]); np.save(pred / 'four.npy', np.concatenate([good, good[:1]]))
+    nan = good.copy(); nan[1, 2, 3] = np.nan; np.save(pred / 'nan.npy', nan)
+    neg = good.copy(); neg[2, 0, 0] = -1.; np.save(pred / 'neg.npy', neg)
+    (pred / 'text.npy').write_text('0.5 0.5 0.5\n')
+    (pred / 'cols').mkdir(); (pred / 'cols' / '09.txt').write_text('1 0 0 0 0 1 0 0 0 0 1\n' * 5)
+    write_kitti_poses(pred / 'lines' / '09.txt', gt_poses[:4])
+    return dict(ckpt=str(ckpt), img=str(img), eigen=str(eigen), odom=str(root / 'odom'), pred=str(pred))
 
 
 def is_one_error_line(err: str, prog: str) -> bool:
