@@ -5,14 +5,15 @@ Procedural street scenes, ray-cast on the CPU (depthpose_nb.synthetic), written 
 CONTRIBUTING.md under ROOT: sequences/NN/{image_2, depth_2, moving_2}/NNNNNN.png, calib.txt, times.txt,
 poses/NN.txt and manifest.json. Training sequences 00..0N, test sequences 09 (static) and 10 (moving cars).
 Cached and resumable: only missing frames are rendered; a ROOT rendered with other parameters is an error unless
---overwrite. --dry-run prints the plan and the parameters without rendering.
+--overwrite. --dry-run prints the plan and the parameters without rendering. The free disk space is checked before
+anything is written; a disk that fills all the same keeps the frames written, for the rerun to finish.
 
 Example: .venv/bin/python data_scripts/make_synthetic.py --root data/synthetic --workers 2
 """
 import argparse, json, shutil, sys
 from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from depthpose_nb import synthetic as S
+from depthpose_nb import download, synthetic as S
 
 
 def main(argv=None):
@@ -44,7 +45,7 @@ def main(argv=None):
             todo += miss
             print(f"  sequence {s['id']} ({s['split']}, {'moving cars' if s['moving_cars'] else 'static'}): "
                   f"{s['frames']} frames, {miss} to render, seed {s['seed']}")
-        mb = todo * a.height * a.width * 2.4e-6            # measured: 2.4 bytes per pixel for the three PNGs
+        mb = todo * S.frame_bytes(a.height, a.width) / 1e6
         print(f'{todo} frames to render at {a.height}x{a.width}: about {mb:.0f} MB; '
               f'free disk: {shutil.disk_usage(next(q for q in [a.root.absolute(), *a.root.absolute().parents] if q.exists())).free / 1e9:.1f} GB')
         print('parameters (manifest.json "params"):\n' + json.dumps(params, indent=1))
@@ -56,4 +57,4 @@ def main(argv=None):
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(download.run_data_script(main))

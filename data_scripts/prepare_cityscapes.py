@@ -5,9 +5,11 @@ Cityscapes needs a login: register at https://www.cityscapes-dataset.com/ , acce
 (or with their csDownload tool) from https://www.cityscapes-dataset.com/downloads/ :
   leftImg8bit_sequence_trainvaltest.zip  (about 324 GB: 30-frame snippets, 2048x1024)
   camera_trainvaltest.zip                (about 2 MB: intrinsics fx, fy, u0, v0 per snippet)
-then pass the files with --archive. The script verifies each zip (CRC of every member), checks the disk space for its
-exact uncompressed size, extracts it into --out (marking it done in OUT/.extracted/, so reruns skip it) and checks the
-layout OUT/leftImg8bit_sequence/SPLIT/CITY/..., OUT/camera/SPLIT/CITY/.... It never downloads anything.
+then pass the files with --archive. The script verifies each zip (CRC of every member; its SHA-256 is checked against
+--sha256 FILE, else recorded in OUT/SHA256SUMS at its first use once it verified, and checked on later uses; a corrupt
+zip records nothing), checks the disk space for its exact uncompressed size, extracts it into --out (marking it done
+in OUT/.extracted/, so reruns skip it) and checks the layout OUT/leftImg8bit_sequence/SPLIT/CITY/...,
+OUT/camera/SPLIT/CITY/.... It never downloads anything.
 """
 import argparse, shutil, sys
 from pathlib import Path
@@ -48,12 +50,11 @@ def main(argv=None):
         print(f'Result: {args.out}/leftImg8bit_sequence/SPLIT/CITY/..., {args.out}/camera/SPLIT/CITY/... '
               f'(read by depthpose_nb.cityscapes.CityscapesSequences).')
         return 0
-    if not args.archive: raise SystemExit('pass the downloaded archives with --archive (see --help)')
+    if not args.archive: raise ValueError('no archive given: pass the downloaded archives with --archive (see --help)')
     for a in args.archive:
-        if not a.is_file(): raise SystemExit(f'archive not found: {a}')
+        if not a.is_file(): raise FileNotFoundError(f'archive not found: {a} (check the path given to --archive)')
         if download.archive_state(a, args.out) == 'extracted': print(f'{a.name}: already extracted'); continue
-        download.check_archive_digest(a, args.out / download.SHA256_MANIFEST, opts['known_sha256'], quarantine=False)
-        print(f'{a.name}: verifying'); download.verify_archive(a)
+        download.check_archive(a, args.out / download.SHA256_MANIFEST, opts['known_sha256'], quarantine=False)
         download.check_disk_space(args.out, download.archive_members_size(a))
         print(f'{a.name}: extracting'); download.extract_archive(a, args.out)
     for split in ('train', 'val', 'test'):
@@ -63,5 +64,4 @@ def main(argv=None):
 
 
 if __name__ == '__main__':
-    try: sys.exit(main())
-    except (download.DownloadError, ValueError) as e: sys.exit(f'error: {e}')
+    sys.exit(download.run_data_script(main))

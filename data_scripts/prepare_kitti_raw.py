@@ -17,7 +17,7 @@ difference from the built-in copy.
 
 Data licence: KITTI is CC BY-NC-SA 3.0 (https://www.cvlibs.net/datasets/kitti/); by downloading you accept its terms.
 """
-import argparse, shutil, sys, urllib.request
+import argparse, shutil, sys
 from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from depthpose_nb import download, kitti
@@ -105,8 +105,8 @@ def print_plan(args, urls):
 def fetch_list(args):
     builtin = download.kitti_raw_archive_urls()
     if args.offline_list: return builtin
-    with urllib.request.urlopen(download.KITTI_ARCHIVE_LIST_URL, timeout=60) as r:
-        fetched = download.parse_url_list(r.read().decode())
+    fetched = download.parse_url_list(download.fetch_text(download.KITTI_ARCHIVE_LIST_URL,
+                                                          hint=', or use --offline-list (the built-in copy of the list)'))
     extra, gone = sorted(set(fetched) - set(builtin)), sorted(set(builtin) - set(fetched))
     if extra or gone:
         print(f'The public list differs from the built-in copy: +{len(extra)} / -{len(gone)} archives; using the public one.')
@@ -125,18 +125,19 @@ def main(argv=None):
     root, arch = args.out / 'kitti_raw', args.out / 'archives'
     urls = mirror(args, select(fetch_list(args), args.drives))
     for i, u in enumerate(urls, 1):
-        print(f'[{i}/{len(urls)}]', end=' ')
-        download.prepare_archive(u, arch, root, keep_archive=args.keep_archives, progress=True, **opts)
+        download.prepare_archive(u, arch, root, keep_archive=args.keep_archives, progress=True,
+                                 log=lambda m, i=i: print(f'[{i}/{len(urls)}] {m}'), **opts)
         if args.jpeg and 'drive' in u:
             name = u.split('/')[-1][:-len('.zip')]
             n = download.convert_images_to_jpeg(root / name[:10] / name, quality=args.jpeg_quality)
             if n: print(f'  converted {n} PNGs to JPEG')
     for url, dest, n in ([] if args.no_splits else split_plan(args)):
-        download.download_file(url, dest, require_size=False)
+        download.download_file(url, dest, require_size=False,
+                               hint=', or use --splits-url BASE_URL (the lists from elsewhere), or --no-splits (and no GT)')
         got = len(kitti.read_split(dest))
         if got != n:
             dest.unlink()
-            raise SystemExit(f'{url}: {got} lines, {n} expected; the list changed or the download is broken')
+            raise download.DownloadError(f'{url}: {got} lines, {n} expected; the list changed or the download is broken')
     if args.drives and not args.no_gt:
         print('Ground-truth export skipped with --drives: rerun without --drives (finished archives are skipped).')
     elif not args.no_gt:
@@ -154,5 +155,4 @@ def main(argv=None):
 
 
 if __name__ == '__main__':
-    try: sys.exit(main())
-    except (download.DownloadError, ValueError) as e: sys.exit(f'error: {e}')
+    sys.exit(download.run_data_script(main))

@@ -43,5 +43,4 @@ def main(argv=None):
 
 
 if __name__ == '__main__':
-    try: sys.exit(main())
-    except (download.DownloadError, ValueError) as e: sys.exit(f'error: {e}')
+    sys.exit(download.run_data_script(main))

@@ -4,9 +4,10 @@
 
 # %% ../nbs/17_download.ipynb #31d9468e
 from __future__ import annotations
-import hashlib, http.client, os, re, tarfile, time, urllib.error, urllib.parse, urllib.request, zipfile, zlib
+import hashlib, http.client, os, re, sys, tarfile, time, urllib.error, urllib.parse, urllib.request, zipfile, zlib
 from pathlib import Path
 import cv2
+from tqdm import tqdm
 
 from .data import atomic_write, free_bytes
 
@@ -14,10 +15,11 @@ from .data import atomic_write, free_bytes
 __all__ = ['KITTI_S3', 'MONODEPTH2_RAW', 'KITTI_ARCHIVE_LIST_URL', 'MONODEPTH2_SPLITS', 'KITTI_RAW_DRIVES',
            'KITTI_RAW_APPROX_BYTES', 'KITTI_DEPTH_ANNOTATED', 'KITTI_ODOMETRY_ARCHIVES', 'MAKE3D_BASE',
            'MAKE3D_ARCHIVES', 'CITYSCAPES_ARCHIVES', 'SHA256_MANIFEST', 'kitti_raw_archive_urls', 'parse_url_list',
-           'format_bytes', 'DownloadError', 'remote_size', 'download_file', 'read_sha256_file', 'record_sha256',
-           'check_archive_digest', 'check_source_url', 'check_disk_space', 'archive_members_size', 'verify_archive',
-           'extract_archive', 'archive_state', 'prepare_archive', 'png_to_jpeg', 'convert_images_to_jpeg',
-           'jpeg_sampling_factors', 'add_source_arguments', 'source_options', 'mirrored']
+           'format_bytes', 'DownloadError', 'unreachable', 'remote_size', 'fetch_text', 'download_file',
+           'read_sha256_file', 'record_sha256', 'check_archive_digest', 'check_source_url', 'check_disk_space',
+           'archive_members_size', 'verify_archive', 'check_archive', 'extract_archive', 'archive_state',
+           'prepare_archive', 'png_to_jpeg', 'convert_images_to_jpeg', 'jpeg_sampling_factors', 'add_source_arguments',
+           'source_options', 'run_data_script', 'mirrored']
 
 # %% ../nbs/17_download.ipynb #b2855cd5
 KITTI_S3 = 'https://s3.eu-central-1.amazonaws.com/avg-kitti/'
@@ -68,18 +70,73 @@ def _sha256(path, chunk=1 << 20):
         for b in iter(lambda: f.read(chunk), b''): h.update(b)
     return h.hexdigest()
 
-def remote_size(url, timeout=30):
-    """helper: Content-Length (bytes) of `url` from an HTTP HEAD request, None when the server does not say."""
+def _reason(e) -> str:
+    "helper: what went wrong, in words: 'HTTP 503 Service Unavailable', '[Errno 111] Connection refused', 'timed out'"
+    if isinstance(e, urllib.error.HTTPError): return f'HTTP {e.code} {e.reason}'
+    if isinstance(e, urllib.error.URLError): return str(e.reason)
+    return str(e) or type(e).__name__
+
+def unreachable(url, err, hint='', attempts=1) -> DownloadError:
+    """Helper: the error for `url` that could not be fetched because of `err` (no network, a name that does not resolve, a
+    refused or timed-out connection, a server error) in `attempts` tries: the URL, the reason, and what to do: check the
+    network and the proxy, or `hint`, the caller's other ways (e.g. ', or use --mirror BASE_URL')."""
+    return DownloadError(f"cannot reach {url}: {_reason(err)}" + (f" ({attempts} attempts)" if attempts > 1 else '') +
+                         f". Check the network connection and the proxy settings (https_proxy){hint}, then rerun.")
+
+def remote_size(url, timeout=30, hint='') -> int | None:
+    """helper: Content-Length (bytes) of `url` from an HTTP HEAD request, None when the server does not say (or does not
+    answer HEAD). A URL that cannot be reached is a DownloadError (`unreachable`, with `hint`)."""
     req = urllib.request.Request(url, method='HEAD', headers={'User-Agent': 'depthpose_nb-data-script'})
-    with urllib.request.urlopen(req, timeout=timeout) as r:
-        n = r.headers.get('Content-Length')
+    try:
+        with urllib.request.urlopen(req, timeout=timeout) as r: n = r.headers.get('Content-Length')
+    except urllib.error.HTTPError as e:
+        if e.code in (405, 501): return None                 # no HEAD here: the download learns the length from its GET
+        if 400 <= e.code < 500: raise DownloadError(f"{url}: HTTP {e.code} {e.reason}") from None
+        raise unreachable(url, e, hint) from None
+    except (urllib.error.URLError, http.client.HTTPException, OSError) as e: raise unreachable(url, e, hint) from None
     return int(n) if n is not None else None
 
+def fetch_text(url, timeout=60, hint='') -> str:
+    "helper: the body of `url` as text (a small list); a URL that cannot be reached is a DownloadError (`unreachable`)."
+    try:
+        with urllib.request.urlopen(urllib.request.Request(url, headers={'User-Agent': 'depthpose_nb-data-script'}),
+                                    timeout=timeout) as r: return r.read().decode()
+    except (urllib.error.URLError, http.client.HTTPException, OSError) as e: raise unreachable(url, e, hint) from None
+
+def _progress(total, initial, name, enabled):
+    """helper: the progress bar of one transfer: tqdm in bytes (binary multiples), starting at `initial` (the .part it
+    resumes). On a terminal it redraws 10 times a second; elsewhere (a log file, CI) every 30 s, so that an hour's
+    download adds 120 states to a log, not 36000."""
+    tty = getattr(sys.stderr, 'isatty', lambda: False)()
+    return tqdm(total=total, initial=initial, desc=name, unit='B', unit_scale=True, unit_divisor=1024, disable=not enabled,
+                mininterval=0.1 if tty else 30, dynamic_ncols=tty)
+
+def _receive(r, part, mode, chunk_size, bar):
+    """helper: write the body of response `r` to `part` (`mode` 'wb' or 'ab'). An error of the file (opening, writing or
+    closing it: a full disk) is a _FileError; an error reading `r` (the network) passes as it is."""
+    try: Path(part).parent.mkdir(parents=True, exist_ok=True); fh = open(part, mode)
+    except OSError as e: raise _FileError(e) from None
+    try:
+        while True:
+            buf = r.read(chunk_size)
+            if not buf: break
+            try: fh.write(buf)
+            except OSError as e: raise _FileError(e) from None
+            bar.update(len(buf))
+    finally:
+        try: fh.close()
+        except OSError as e: raise _FileError(e) from None
+
+class _FileError(Exception):
+    "helper: an error of the local .part file (not of the network), carrying the OSError"
+
 def download_file(url, dest, expected_size=None, sha256=None, require_size=True, retries=3, backoff=2.0,
-                  chunk_size=1 << 20, timeout=60, progress=False) -> Path:
+                  chunk_size=1 << 20, timeout=60, progress=False, hint='') -> Path:
     """helper: download `url` to `dest`, resumable: data goes to `dest.part`, resumed with HTTP Range, renamed to `dest`
     only once its size equals the announced length (and `expected_size` / `sha256` when given). Raises DownloadError
-    (partial file kept for the next run) when that cannot be reached in `retries` + 1 attempts."""
+    (partial file kept for the next run) when that cannot be reached in `retries` + 1 attempts: for a network that
+    cannot be reached, `unreachable`'s message with `hint`; a local file error (a full disk) at once, naming the file.
+    `progress`: a tqdm bar (`_progress`) on stderr."""
     dest = Path(dest); part = dest.with_name(dest.name + '.part')
     if dest.exists():
         n = dest.stat().st_size
@@ -87,7 +144,6 @@ def download_file(url, dest, expected_size=None, sha256=None, require_size=True,
             raise DownloadError(f"{dest} exists with {n} bytes but {expected_size} are expected; delete it and rerun")
         if sha256 and _sha256(dest) != sha256: raise DownloadError(f"{dest} exists but its SHA-256 differs; delete it")
         return dest
-    dest.parent.mkdir(parents=True, exist_ok=True)
     err = None
     for attempt in range(retries + 1):
         if attempt and backoff: time.sleep(min(backoff * 2 ** (attempt - 1), 60))
@@ -117,16 +173,14 @@ def download_file(url, dest, expected_size=None, sha256=None, require_size=True,
                     if expected_size is not None and srv_total != expected_size:
                         raise DownloadError(f"{url}: the server announces {srv_total} bytes, {expected_size} expected")
                     total = srv_total
-                done, last = have, -1
-                with open(part, mode) as fh:
-                    while True:
-                        buf = r.read(chunk_size)
-                        if not buf: break
-                        fh.write(buf); done += len(buf)
-                        if progress and total and int(20 * done / total) != last:
-                            last = int(20 * done / total); print(f'  {dest.name}: {format_bytes(done)} / {format_bytes(total)}')
+                with _progress(total, have, dest.name, progress) as bar: _receive(r, part, mode, chunk_size, bar)
         except DownloadError: raise
-        except (urllib.error.URLError, http.client.HTTPException, ConnectionError, TimeoutError, OSError) as e:
+        except _FileError as e:
+            n = part.stat().st_size if part.exists() else 0
+            raise DownloadError(f"cannot write {part}: {e.args[0]} ({format_bytes(free_bytes(part))} free there). The partial "
+                                f"file ({format_bytes(n)}) is kept: free some space (or choose another --out), then rerun "
+                                "to resume.") from None
+        except (urllib.error.URLError, http.client.HTTPException, OSError) as e:
             err = e; continue
         n = part.stat().st_size
         if total is None:
@@ -138,8 +192,11 @@ def download_file(url, dest, expected_size=None, sha256=None, require_size=True,
         if n > total: part.unlink()
         err = DownloadError(f"received {n} of {total} bytes")
     else:
-        raise DownloadError(f"download of {url} failed after {retries + 1} attempt(s): {err!r}. The partial file "
-                            f"{part} is kept ({part.stat().st_size if part.exists() else 0} bytes): rerun to resume.")
+        kept = (f" The partial file {part.name} ({format_bytes(part.stat().st_size)}) is kept: rerun to resume."
+                if part.exists() else '')
+        if isinstance(err, DownloadError):                   # the server sent less than it announced, each time
+            raise DownloadError(f"download of {url} failed after {retries + 1} attempt(s): {err}.{kept}")
+        raise DownloadError(f"{unreachable(url, err, hint, retries + 1)}{kept}")
     if sha256 and _sha256(part) != sha256:
         bad = part.with_name(part.name + '.bad'); os.replace(part, bad)
         raise DownloadError(f"{url}: SHA-256 mismatch; the file was moved to {bad}")
@@ -168,11 +225,13 @@ def record_sha256(manifest, name: str, digest: str) -> None:
     sums[name] = digest
     atomic_write(manifest, ''.join(f'{d}  {n}\n' for n, d in sorted(sums.items())).encode())
 
-def check_archive_digest(archive, manifest, known: dict | None = None, log=print, quarantine: bool = True) -> str:
+def check_archive_digest(archive, manifest, known: dict | None = None, log=print, quarantine: bool = True,
+                         record: bool = True) -> str:
     """The SHA-256 of `archive` against the known digests `known` ({name: hex}, e.g. from `read_sha256_file`) and the
     `manifest` of earlier downloads: a mismatch with either is a DownloadError (the file is moved to NAME.bad when
-    `quarantine`, left as it is otherwise: for the user's own files); a name
-    in neither is recorded in the manifest (trusted on first use, logged with its digest). Returns the digest."""
+    `quarantine`, left as it is otherwise: for the user's own files); a name not in the manifest is recorded there when
+    `record` (trusted on first use, logged with its digest; `check_archive` records only after the archive verified).
+    Returns the digest."""
     archive = Path(archive); name = archive.name
     digest = _sha256(archive)
     recorded = read_sha256_file(manifest).get(name) if Path(manifest).exists() else None
@@ -188,10 +247,14 @@ def check_archive_digest(archive, manifest, known: dict | None = None, log=print
                f"substituted, or its server changed it. If you trust the new file, delete its line from {manifest}")
     if want: log(f"{name}: SHA-256 matches the known digest")
     elif recorded: log(f"{name}: SHA-256 matches the one recorded at its first download")
-    else: log(f"{name}: SHA-256 {digest} recorded in {manifest} (trusted on first use: no known digest was given; compare "
-              "it with a published one, or pass --sha256 FILE with known digests)")
-    if not recorded: record_sha256(manifest, name, digest)
+    if not recorded and record: _record_first(manifest, name, digest, bool(want), log)
     return digest
+
+def _record_first(manifest, name, digest, known, log):
+    "helper: record the digest of an archive seen for the first time (said so, with the digest, unless it was a known one)"
+    if not known: log(f"{name}: SHA-256 {digest} recorded in {manifest} (trusted on first use: no known digest was given; "
+                      "compare it with a published one, or pass --sha256 FILE with known digests)")
+    record_sha256(manifest, name, digest)
 
 def check_source_url(url: str, allow_http: bool = False) -> str:
     """Helper: `url` when it is an https URL with a host (or http with `allow_http`); a DownloadError otherwise."""
@@ -221,9 +284,8 @@ def archive_members_size(path) -> int:
         with tarfile.open(path) as t: return sum(m.size for m in t.getmembers() if m.isfile())
     with zipfile.ZipFile(path) as z: return sum(i.file_size for i in z.infolist())
 
-def verify_archive(path) -> None:
-    """helper: read every member of a zip (CRC-checked) or tar archive; raises ValueError naming the file if corrupt."""
-    path = Path(path)
+def _archive_fault(path) -> str | None:
+    "helper: why the zip / tar archive `path` is corrupt (every member read back: the CRC of each zip member), None if it is not"
     try:
         if _is_tar(path):
             with tarfile.open(path) as t:
@@ -234,9 +296,34 @@ def verify_archive(path) -> None:
         else:
             with zipfile.ZipFile(path) as z:
                 bad = z.testzip()
-                if bad is not None: raise ValueError(f"member {bad} fails its CRC check")
-    except (zipfile.BadZipFile, tarfile.TarError, EOFError, OSError, ValueError, zlib.error) as e:
-        raise ValueError(f"archive {path} is corrupt or incomplete ({e}); delete it and rerun to download it again") from None
+                if bad is not None: return f"member {bad} fails its CRC check"
+    except (zipfile.BadZipFile, tarfile.TarError, EOFError, OSError, ValueError, zlib.error) as e: return str(e)
+
+def verify_archive(path) -> None:
+    """helper: read every member of a zip (CRC-checked) or tar archive; raises ValueError naming the file if corrupt."""
+    why = _archive_fault(path)
+    if why: raise ValueError(f"archive {path} is corrupt or incomplete ({why}); delete it and rerun to download it again")
+
+def check_archive(archive, manifest, known: dict | None = None, log=print, quarantine: bool = True) -> str:
+    """The checks an archive passes before anything of it is extracted (helper): its SHA-256 against `known` and `manifest`
+    (`check_archive_digest`), then every member read back (`verify_archive`). The digest of an archive seen for the first
+    time is recorded in `manifest` only once both passed: a corrupt archive records nothing, so that a good copy is
+    accepted later, not refused as a substitute. A corrupt one is a ValueError, and is moved to NAME.bad when `quarantine`
+    (a download: the rerun fetches it again), left where it is otherwise (the user's own file). Returns the digest."""
+    archive = Path(archive); name = archive.name
+    recorded = name in (read_sha256_file(manifest) if Path(manifest).exists() else {})
+    digest = check_archive_digest(archive, manifest, known, log, quarantine, record=False)
+    log(f'{name}: verifying')
+    why = _archive_fault(archive)
+    if why:
+        bad = archive.with_name(name + '.bad')
+        if quarantine: os.replace(archive, bad)
+        raise ValueError(f"archive {archive} is corrupt or incomplete ({why}); " + (
+            f"it was moved to {bad}, nothing of it was extracted and its digest was not recorded: rerun to download it again"
+            if quarantine else "nothing of it was extracted and its digest was not recorded: get a good copy (download it "
+            "again) and rerun with it"))
+    if not recorded: _record_first(manifest, name, digest, bool((known or {}).get(name)), log)
+    return digest
 
 def _marker(dest, archive): return Path(dest) / '.extracted' / (Path(archive).name + '.done')
 
@@ -264,22 +351,27 @@ def archive_state(archive_path, dest) -> str:
     return 'missing'
 
 def prepare_archive(url, archives_dir, dest, expected_size=None, estimate_extracted=None, keep_archive=False,
-                    log=print, known_sha256: dict | None = None, allow_http: bool = False, **dl_kw) -> Path:
+                    log=print, known_sha256: dict | None = None, allow_http: bool = False, hint: str = '', **dl_kw) -> Path:
     """helper: the idempotent pipeline of one archive: skip if extracted; else disk check, `download_file`,
-    `check_archive_digest` (against `known_sha256` and `archives_dir/SHA256SUMS`), `verify_archive`, disk check for the
-    exact uncompressed size, `extract_archive`, delete the archive unless `keep_archive`. `url` must be https unless
-    `allow_http` (`check_source_url`). Returns `dest`."""
+    `check_archive` (SHA-256 against `known_sha256` and `archives_dir/SHA256SUMS`, every member read back, then a first
+    digest recorded), disk check for the exact uncompressed size, `extract_archive`, delete the archive unless
+    `keep_archive`. `url` must be https unless `allow_http` (`check_source_url`). A URL that cannot be reached is a
+    DownloadError saying what to do: `hint` (the caller's other ways, e.g. ', or use --mirror BASE_URL'), or download the
+    archive by hand into `archives_dir` (then it is checked as a download is). Returns `dest`."""
     check_source_url(url, allow_http)
     name = url.rstrip('/').split('/')[-1]; archive = Path(archives_dir) / name
     if _marker(dest, archive).exists(): log(f'{name}: already extracted'); return Path(dest)
+    hint += f", or download {name} by hand into {archives_dir}"
     if not archive.exists():
-        size = expected_size if expected_size is not None else remote_size(url)
         part = archive.with_name(name + '.part'); have = part.stat().st_size if part.exists() else 0
+        try: size = expected_size if expected_size is not None else remote_size(url, hint=hint)
+        except DownloadError as e:
+            if not have: raise
+            raise DownloadError(f"{e} The partial file {part.name} ({format_bytes(have)}) is kept: rerun to resume.") from None
         if size is not None: check_disk_space(archives_dir, size - have + (estimate_extracted or size))
         log(f'{name}: downloading {format_bytes(size)}' + (f' (resuming at {format_bytes(have)})' if have else ''))
-        download_file(url, archive, expected_size=size, **dl_kw)
-    check_archive_digest(archive, Path(archives_dir) / SHA256_MANIFEST, known_sha256, log)
-    log(f'{name}: verifying'); verify_archive(archive)
+        download_file(url, archive, expected_size=size, hint=hint, **dl_kw)
+    check_archive(archive, Path(archives_dir) / SHA256_MANIFEST, known_sha256, log)
     check_disk_space(dest, archive_members_size(archive))
     log(f'{name}: extracting'); extract_archive(archive, dest)
     if not keep_archive: archive.unlink()
@@ -334,10 +426,21 @@ def add_source_arguments(p, mirror_of: str | None = None, downloads: bool = True
 
 def source_options(args) -> dict:
     """Helper: the `prepare_archive` keywords of the parsed arguments of `add_source_arguments`; a bad `--mirror` or
-    `--sha256` file fails here, before anything is written."""
+    `--sha256` file fails here, before anything is written. `hint`: what a script with `--mirror` offers when a URL
+    cannot be reached."""
     allow = getattr(args, 'allow_http', False)
     if getattr(args, 'mirror', None): check_source_url(args.mirror, allow)
-    return dict(known_sha256=read_sha256_file(args.sha256) if args.sha256 else None, allow_http=allow)
+    return dict(known_sha256=read_sha256_file(args.sha256) if args.sha256 else None, allow_http=allow,
+                hint=', or use --mirror BASE_URL (a mirror with the same paths)' if hasattr(args, 'mirror') else '')
+
+def run_data_script(main, argv=None) -> int:
+    """Helper: a data script's `main(argv)`, its exit status; what the user can act on (an unreachable URL, a corrupt or
+    substituted archive, a full disk, a missing file, a bad value) ends it with one line on stderr, `SCRIPT: error: ...`,
+    and exit status 2, not a traceback. Partial downloads stay for the rerun."""
+    try: return main(argv)
+    except (DownloadError, OSError, ValueError) as e:
+        print(f'{Path(sys.argv[0]).name}: error: {e}', file=sys.stderr)
+        return 2
 
 def mirrored(url: str, base: str, mirror: str | None) -> str:
     "Helper: `url` with its prefix `base` replaced by `mirror` (unchanged without a mirror or when it does not start so)."

@@ -9,10 +9,11 @@ __all__ = ['GENERATOR_VERSION', 'TEXTURE_NAMES', 'POSTERS', 'KIND_BUILDING', 'KI
            'make_scene', 'movers_at', 'scene_boxes_at', 'check_intrinsics', 'kitti_K', 'ray_directions',
            'box_screen_rects', 'cast_rays', 'band_coverage', 'pulse_coverage', 'surface_footprint', 'contact_shadow',
            'render_frame', 'sequence_specs', 'build_sequence', 'relative_to_first', 'prepare_sequence', 'render_frames',
-           'sequence_complete', 'benchmark_params', 'check_manifest', 'foreign_folder_message', 'render_benchmark']
+           'sequence_complete', 'benchmark_params', 'check_manifest', 'foreign_folder_message', 'frame_bytes',
+           'check_benchmark_space', 'disk_full_message', 'render_benchmark']
 
 # %% ../nbs/05_synthetic.ipynb #0516f673
-import json, os, math, shutil, time
+import errno, json, os, math, shutil, time
 from dataclasses import dataclass, field, asdict, replace
 from pathlib import Path
 import numpy as np
@@ -21,7 +22,7 @@ from tqdm import tqdm
 import torch
 from .geometry import kitti_intrinsics
 from .data import (atomic_write, write_calib, write_times, write_kitti_poses, write_frame, scale_intrinsics_np,
-                               missing_frames, FRAME_DIRS)
+                               missing_frames, FRAME_DIRS, free_bytes)
 
 GENERATOR_VERSION = 'depthpose_nb.synthetic/1'
 
@@ -1076,6 +1077,42 @@ def foreign_folder_message(root) -> str:
             "the synthetic benchmark; the renderer writes only into a folder it created, so nothing was touched." + hint +
             " For the synthetic benchmark give a new or empty folder as data_path.")
 
+def frame_bytes(height, width) -> int:
+    """About the disk space of one rendered frame (helper): its three PNGs take 2.4 bytes per pixel together, plus 8 kB of
+    file-system blocks (measured on the default benchmark: 1500 frames of 640 x 192 take 456 MB of an ext4 disk)."""
+    return int(2.4 * height * width) + 8192
+
+def _mb(n): return f"{n / 1e6:.1f} MB" if n >= 1e5 else f"{n / 1e3:.0f} kB"
+_ELSEWHERE = "Free some space there or render it elsewhere (data_path; data_scripts/make_synthetic.py --root)"
+
+def check_benchmark_space(root, n_frames, height, width, freed=0) -> None:
+    """Helper: an OSError, before anything is written, unless the disk of `root` has room for `n_frames` frames
+    (`frame_bytes`); `freed`: bytes that `overwrite` deletes first. Says where, how much is needed and how much is free."""
+    free, need = free_bytes(root) + freed, n_frames * frame_bytes(height, width)
+    if need > free:
+        raise OSError(f"not enough disk space at {Path(root).absolute()} for the synthetic benchmark: its {n_frames} missing "
+                      f"frames ({height} x {width}) need about {_mb(need)}, {_mb(free)} free"
+                      + (f" (with the {_mb(freed)} that overwrite deletes)" if freed else '')
+                      + f". {_ELSEWHERE}; nothing was written.")
+
+def disk_full_message(root, specs, height, width) -> str:
+    """Helper: after a write failed for want of space, what the user reads: the folder, the frames written and missing,
+    the space those need and the space free, what to do. Removes the temporary files of the interrupted writes first."""
+    root = Path(root)
+    for s in specs:
+        for d in FRAME_DIRS:
+            for f in (root / 'sequences' / s['id'] / d).glob('*.tmp*'): f.unlink(missing_ok=True)
+    left = sum(len(missing_frames(root / 'sequences' / s['id'], s['frames'])) for s in specs)
+    total = sum(s['frames'] for s in specs)
+    return (f"no space left on the disk of {root.absolute()} while rendering the synthetic benchmark: {total - left} of "
+            f"{total} frames are written, the {left} missing ones need about {_mb(left * frame_bytes(height, width))}, "
+            f"{_mb(free_bytes(root))} free. {_ELSEWHERE}, then rerun: the frames written are kept and only the missing "
+            "ones are rendered.")
+
+def _tree_bytes(paths) -> int:
+    "helper: bytes of the files at `paths` (files or folders; missing ones count 0)"
+    return sum(f.stat().st_size for p in map(Path, paths) for f in ([p] if p.is_file() else p.rglob('*')) if f.is_file())
+
 def render_benchmark(root, height=192, width=640, n_train=8, frames=150, test_frames=None, seed=0,
                      moving_train='alternate', cfg=None, overwrite=False, progress=True, workers=1, train_frames=None):
     """Render (or complete) the synthetic driving benchmark (helper) under `root` in the KITTI odometry layout (CONTRIBUTING.md)
@@ -1084,7 +1121,9 @@ def render_benchmark(root, height=192, width=640, n_train=8, frames=150, test_fr
     rendered; if `root` holds a benchmark made with other parameters (or another generator version) a ValueError says
     what differs, unless `overwrite=True`, which deletes those sequences and renders anew. A non-empty `root` without
     the manifest is refused whatever `overwrite` says (`foreign_folder_message`): nothing in it is touched. `workers` > 1 renders in
-    that many processes. Returns the manifest dict (also has `train_sequences`, `test_sequences`: lists of ids)."""
+    that many processes. The free space is checked before anything is written (`check_benchmark_space`); a disk that
+    fills all the same is an OSError saying what to do (`disk_full_message`), the frames written before kept for the
+    rerun. Returns the manifest dict (also has `train_sequences`, `test_sequences`: lists of ids)."""
     if train_frames is not None:
         if frames not in (150, train_frames): raise ValueError(f'give frames or train_frames, not both ({frames} != {train_frames})')
         frames = train_frames
@@ -1093,17 +1132,37 @@ def render_benchmark(root, height=192, width=640, n_train=8, frames=150, test_fr
     root = Path(root); mpath = root / 'manifest.json'
     diff = check_manifest(root, params)
     if diff is None and root.is_dir() and any(root.iterdir()): raise ValueError(foreign_folder_message(root))
+    stale = []                                                   # the sequences that overwrite deletes
     if diff is not None:
         old = json.loads(mpath.read_text())
         if diff and not overwrite:
             raise ValueError(f'{root} already holds a synthetic benchmark rendered with other parameters ('
                              + '; '.join(diff) + '). Use another root, or overwrite=True to delete it and render anew.')
-        if overwrite:
-            for sq in {s['id'] for s in old.get('sequences', [])} | {s['id'] for s in specs}:
-                shutil.rmtree(root / 'sequences' / sq, ignore_errors=True)
-                (root / 'poses' / f'{sq}.txt').unlink(missing_ok=True)
-    K = kitti_K(height, width)
-    scenes = {s['id']: build_sequence(cfg, s) for s in specs}
+        if overwrite: stale = sorted({s['id'] for s in old.get('sequences', [])} | {s['id'] for s in specs})
+    n_todo = sum(s['frames'] if s['id'] in stale else len(missing_frames(root / 'sequences' / s['id'], s['frames']))
+                 for s in specs)
+    stale_files = [root / 'sequences' / sq for sq in stale] + [root / 'poses' / f'{sq}.txt' for sq in stale]
+    check_benchmark_space(root, n_todo, height, width, freed=_tree_bytes(stale_files))
+    for sq in stale:
+        shutil.rmtree(root / 'sequences' / sq, ignore_errors=True)
+        (root / 'poses' / f'{sq}.txt').unlink(missing_ok=True)
+    try:
+        K = kitti_K(height, width)
+        scenes = {s['id']: build_sequence(cfg, s) for s in specs}
+        manifest = _write_manifest(root, specs, params, scenes, K, cfg, seed)
+        todo = []
+        for s in specs:
+            seq_dir = prepare_sequence(root, s['id'], scenes[s['id']], K)
+            todo += [(s, f) for f in missing_frames(seq_dir, s['frames'])]
+        with tqdm(total=len(todo), desc='rendering synthetic benchmark', disable=not progress or not todo) as bar:
+            _render_todo(root, specs, scenes, todo, K, cfg, height, width, workers, bar)
+    except OSError as e:
+        if e.errno not in (errno.ENOSPC, errno.EDQUOT): raise
+        raise OSError(disk_full_message(root, specs, height, width)) from None
+    return manifest
+
+def _write_manifest(root, specs, params, scenes, K, cfg, seed) -> dict:
+    "helper of `render_benchmark`: ROOT/manifest.json (rewritten only when it differs), written before any frame; returns it"
     seq_meta = [dict(s, T_street_cam0=scenes[s['id']].traj.poses[0].round(12).tolist()) for s in specs]
     manifest = dict(generator=GENERATOR_VERSION, seed=seed, params=params, K=K.tolist(), fps=cfg.fps,
                     depth_scale=256, max_depth=cfg.max_depth, sequences=seq_meta,
@@ -1112,26 +1171,28 @@ def render_benchmark(root, height=192, width=640, n_train=8, frames=150, test_fr
                     layout='KITTI odometry: sequences/NN/{image_2,depth_2,moving_2}/NNNNNN.png, calib.txt, times.txt; '
                            'poses/NN.txt (T_w_cam, world = first camera); T_street_cam0: first camera in the street '
                            'frame, whose road plane is y = +cam_height (y down)')
-    text = json.dumps(manifest, indent=1)
+    text, mpath = json.dumps(manifest, indent=1), Path(root) / 'manifest.json'
     if not mpath.exists() or mpath.read_text() != text: atomic_write(mpath, text.encode())
-    todo = []
-    for s in specs:
-        seq_dir = prepare_sequence(root, s['id'], scenes[s['id']], K)
-        todo += [(s, f) for f in missing_frames(seq_dir, s['frames'])]
-    bar = tqdm(total=len(todo), desc='rendering synthetic benchmark', disable=not progress or not todo)
+    return manifest
+
+def _render_todo(root, specs, scenes, todo, K, cfg, height, width, workers, bar):
+    """helper of `render_benchmark`: render the (spec, frame) pairs `todo`, in this process or in `workers` processes
+    (8-frame chunks); an error stops the chunks not yet started"""
     if workers <= 1 or len(todo) < 2:
         for s, f in todo:
             render_frames(root / 'sequences' / s['id'], scenes[s['id']], K, height, width, [f]); bar.update(1)
-    else:
-        import concurrent.futures as cf, importlib, multiprocessing as mp
-        mod = importlib.import_module('depthpose_nb.synthetic')      # workers import the installed module
-        ctx = mp.get_context('fork' if 'fork' in mp.get_all_start_methods() else 'spawn')
-        chunks = []
-        for s in specs:
-            fr = [f for sp, f in todo if sp is s]
-            chunks += [(s, fr[i:i + 8]) for i in range(0, len(fr), 8)]
-        with cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=mod._worker_init) as ex:
-            futs = [ex.submit(mod._render_task, str(root), s, cfg, height, width, fr) for s, fr in chunks]
+        return
+    import concurrent.futures as cf, importlib, multiprocessing as mp
+    mod = importlib.import_module('depthpose_nb.synthetic')      # workers import the installed module
+    ctx = mp.get_context('fork' if 'fork' in mp.get_all_start_methods() else 'spawn')
+    chunks = []
+    for s in specs:
+        fr = [f for sp, f in todo if sp is s]
+        chunks += [(s, fr[i:i + 8]) for i in range(0, len(fr), 8)]
+    with cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=mod._worker_init) as ex:
+        futs = [ex.submit(mod._render_task, str(root), s, cfg, height, width, fr) for s, fr in chunks]
+        try:
             for fu in cf.as_completed(futs): bar.update(fu.result())
-    bar.close()
-    return manifest
+        except BaseException:                                    # a full disk, a Ctrl-C: no new chunk is started
+            for fu in futs: fu.cancel()
+            raise

@@ -133,3 +133,106 @@ def test_a_bad_input_is_exit_2_and_one_line(script, args, needle, inputs, tmp_pa
     assert is_one_error_line(r.stderr, script), r.stderr[-3000:]
     assert fill(needle) in r.stderr, (fill(needle), r.stderr)
     assert sorted(p.name for p in tmp_path.iterdir()) == before               # nothing written where it was refused
+
+
+# --- the data scripts (data_scripts/*.py; not console scripts): the same rule, exit status 2 and one line on stderr ---
+# No case reaches the outside network: every one runs with its proxy at 127.0.0.1:9 (the discard port, where nothing
+# listens), so an https URL fails as it does without a network, and a --mirror there refuses the connection itself.
+
+REFUSED = 'http://127.0.0.1:9'
+OFFLINE = {'https_proxy': REFUSED, 'http_proxy': REFUSED, 'HTTPS_PROXY': REFUSED, 'HTTP_PROXY': REFUSED, 'no_proxy': '',
+           'NO_PROXY': ''}
+S3 = 'https://s3.eu-central-1.amazonaws.com/avg-kitti/'
+NO_NETWORK = ['Connection refused', 'Check the network connection and the proxy settings']
+
+# Each case: (script, arguments, files put under {tmp} first ({path: bytes}), texts stderr must hold). Nothing under {tmp}
+# changes: a partial download (.part) is kept for the rerun to resume.
+DATA_CASES = [
+    ('prepare_kitti_raw.py', ['--out', '{tmp}/k'], {},
+     ['cannot reach https://raw.githubusercontent.com/nianticlabs/monodepth2/master/splits/kitti_archives_to_download.txt',
+      *NO_NETWORK, '--offline-list']),
+    ('prepare_kitti_raw.py', ['--out', '{tmp}/k', '--offline-list', '--drives', '2011_09_26_drive_0001'], {},
+     [f'cannot reach {S3}raw_data/2011_09_26_calib.zip', *NO_NETWORK, '--mirror',
+      'download 2011_09_26_calib.zip by hand into {tmp}/k/archives']),
+    ('prepare_kitti_raw.py', ['--out', '{tmp}/k', '--offline-list', '--mirror', REFUSED + '/kitti', '--allow-http'], {},
+     [f'cannot reach {REFUSED}/kitti/raw_data/2011_09_26_calib.zip', *NO_NETWORK]),
+    ('prepare_kitti_odometry.py', ['--out', '{tmp}/o'], {},
+     [f'cannot reach {S3}data_odometry_color.zip', *NO_NETWORK, '--mirror', 'by hand into {tmp}/o/archives']),
+    ('prepare_kitti_odometry.py', ['--out', '{tmp}/o', '--mirror', REFUSED, '--allow-http'],
+     {'o/archives/data_odometry_color.zip.part': b'x' * 1000},
+     [f'cannot reach {REFUSED}/data_odometry_color.zip', *NO_NETWORK, 'data_odometry_color.zip.part', 'kept', 'resume']),
+    ('prepare_make3d.py', ['--out', '{tmp}/m'], {},
+     ['cannot reach https://www.cs.cornell.edu/~asaxena/learningdepth/Test134.tar.gz', *NO_NETWORK, '--mirror']),
+    ('prepare_make3d.py', ['--out', '{tmp}/m', '--mirror', REFUSED, '--allow-http'], {},
+     [f'cannot reach {REFUSED}/Test134.tar.gz', *NO_NETWORK]),
+    ('prepare_cityscapes.py', ['--out', '{tmp}/c', '--archive', '{tmp}/camera_trainvaltest.zip'], {}, ['archive not found']),
+    ('prepare_cityscapes.py', ['--out', '{tmp}/c'], {}, ['--archive']),
+    ('make_synthetic.py', ['--root', '{tmp}/mine', '--height', '32', '--width', '96', '--frames', '3'],
+     {'mine/notes.txt': b'mine'}, ['{tmp}/mine is not empty', 'nothing was touched']),
+]
+
+
+def tree(root: Path) -> dict:
+    "{relative path: bytes} of every file under `root`."
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob('*')) if p.is_file()}
+
+
+def run_data_script(name, argv, tmp_path, prelude=''):
+    """Run data_scripts/NAME as `python NAME ARGS` would (its `__main__` block), with the unreachable proxy; `prelude`: Python
+    run first in that process (to make the disk look full)."""
+    script = ROOT / 'data_scripts' / name
+    code = f'import runpy, sys\n{prelude}\nsys.argv = sys.argv[1:]; runpy.run_path(sys.argv[0], run_name="__main__")'
+    env = {**os.environ, **OFFLINE, 'PYTHONPATH': str(ROOT), 'OMP_NUM_THREADS': '1', 'CUDA_VISIBLE_DEVICES': ''}
+    return subprocess.run([sys.executable, '-c', code, str(script), *map(str, argv)], capture_output=True, text=True,
+                          env=env, cwd=tmp_path, timeout=300)
+
+
+@pytest.mark.parametrize('script,args,files,needles', DATA_CASES, ids=[f"{c[0]}:{' '.join(c[1])}" for c in DATA_CASES])
+def test_a_data_script_that_cannot_go_on_is_exit_2_and_one_line(script, args, files, needles, tmp_path):
+    for rel, data in files.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True); (tmp_path / rel).write_bytes(data)
+    fill = lambda s: s.format(tmp=tmp_path)
+    before = tree(tmp_path)
+    r = run_data_script(script, [fill(a) for a in args], tmp_path)
+    assert r.returncode == 2, (r.returncode, r.stderr[-3000:])
+    assert is_one_error_line(r.stderr, script), r.stderr[-3000:]
+    assert r.stderr.startswith(f'{script}: error: ') or r.stderr.startswith('usage:'), r.stderr
+    for n in needles: assert fill(n) in r.stderr, (fill(n), r.stderr)
+    assert tree(tmp_path) == before                                          # nothing written, a .part kept as it was
+
+
+def _camera_zip(path, corrupt=False):
+    "A small Cityscapes camera_trainvaltest.zip (stored, not deflated); `corrupt`: one byte of a member's data flipped."
+    import json, zipfile
+    body = json.dumps({'intrinsic': {'fx': 70.7, 'fy': 70.8, 'u0': 34.3, 'v0': 16.0}}).encode()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(path, 'w') as z: z.writestr('camera/train/aachen/aachen_000001_000019_camera.json', body)
+    if corrupt:
+        b = bytearray(path.read_bytes()); b[b.index(b'"fx"')] ^= 1; path.write_bytes(bytes(b))
+    return path
+
+
+def test_a_corrupt_cityscapes_archive_records_no_digest_and_its_good_copy_is_accepted(tmp_path):
+    import hashlib
+    out = tmp_path / 'cs'
+    bad = _camera_zip(tmp_path / 'bad' / 'camera_trainvaltest.zip', corrupt=True)
+    r = run_data_script('prepare_cityscapes.py', ['--out', out, '--archive', bad], tmp_path)
+    assert r.returncode == 2 and is_one_error_line(r.stderr, 'prepare_cityscapes.py'), (r.returncode, r.stderr)
+    assert 'corrupt' in r.stderr and str(bad) in r.stderr and 'not recorded' in r.stderr, r.stderr
+    assert not (out / 'SHA256SUMS').exists() and not (out / 'camera').exists()
+    assert bad.exists()                                                      # the user's own file: left where it was
+    good = _camera_zip(tmp_path / 'good' / 'camera_trainvaltest.zip')
+    r = run_data_script('prepare_cityscapes.py', ['--out', out, '--archive', good], tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    digest = hashlib.sha256(good.read_bytes()).hexdigest()
+    assert (out / 'SHA256SUMS').read_text() == f'{digest}  camera_trainvaltest.zip\n'
+    assert (out / 'camera' / 'train' / 'aachen' / 'aachen_000001_000019_camera.json').exists()
+
+
+def test_make_synthetic_on_a_full_disk_is_one_line_before_it_writes(tmp_path):
+    full = 'import shutil; real = shutil.disk_usage; shutil.disk_usage = lambda p: real(p)._replace(free=20_000)'
+    r = run_data_script('make_synthetic.py', ['--root', tmp_path / 'syn', '--height', '32', '--width', '96', '--frames', '3',
+                                              '--train-sequences', '1', '--workers', '1'], tmp_path, prelude=full)
+    assert r.returncode == 2 and is_one_error_line(r.stderr, 'make_synthetic.py'), (r.returncode, r.stderr)
+    for n in ('not enough disk space', str(tmp_path / 'syn'), 'its 9 missing frames (32 x 96) need about 0.1 MB, 20 kB free', '--root'): assert n in r.stderr, (n, r.stderr)
+    assert not list(tmp_path.iterdir())
