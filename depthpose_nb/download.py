@@ -108,7 +108,7 @@ def _progress(total, initial, name, enabled):
     resumes). On a terminal it redraws 10 times a second; elsewhere (a log file, CI) every 30 s, so that an hour's
     download adds 120 states to a log, not 36000."""
     tty = getattr(sys.stderr, 'isatty', lambda: False)()
-    return tqdm(total=total, initial=initial, desc=name, unit='B', unit_scale=True, unit_divisor=1024, disable=not enabled,
+    return tqdm(total=total, initial=initial, desc=name, unit='B', unit_scale=True, unit_divisor=1000, disable=not enabled,
                 mininterval=0.1 if tty else 30, dynamic_ncols=tty)
 
 def _receive(r, part, mode, chunk_size, bar):
