@@ -34,25 +34,45 @@ def test_readme_opens_with_results():
 SHIM = '''#!/bin/sh
 exec python3 -c 'import json, sys; print(json.dumps(sys.argv[1:]))' "$(basename "$0")" "$@" >> "$CALLS"
 '''
-TOOLS = ('depthpose-train', 'depthpose-eval', 'depthpose-predict', 'depthpose-export', 'depthpose-study', 'python', 'papermill')
+TOOLS = ('depthpose-train', 'depthpose-eval', 'depthpose-predict', 'depthpose-export', 'depthpose-study', 'python', 'papermill',
+         'tensorboard')
 
 
-def readme_calls(tmp_path) -> list:
-    """Every command of the README's bash blocks as it would run (variables and loops expanded by bash itself): the
-    blocks run in `tmp_path` with `.venv/bin/*` and `make` replaced by stubs that record their argv."""
+def doc_calls(tmp_path, doc: Path) -> list:
+    """Every command of `doc`'s bash blocks as it would run (variables and loops expanded by bash itself): the blocks run,
+    in order as one script, in `tmp_path` with `.venv/bin/*`, `make` and `torchrun` replaced by stubs that record argv."""
     calls = tmp_path / 'calls.jsonl'
-    bin_ = tmp_path / '.venv' / 'bin'; bin_.mkdir(parents=True)
-    for t in TOOLS + ('make',):
+    bin_ = tmp_path / '.venv' / 'bin'; bin_.mkdir(parents=True, exist_ok=True)
+    for t in TOOLS + ('make', 'torchrun'):
         (bin_ / t).write_text(SHIM); (bin_ / t).chmod(0o755)
     env = {**os.environ, 'CALLS': str(calls), 'PATH': f"{bin_}:{os.environ['PATH']}"}
-    for b in blocks('bash'):
-        r = subprocess.run(['bash', '-euc', b], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
-        assert r.returncode == 0, f'a README bash block fails to run as a script:\n{b}\n{r.stderr}'
-    return [json.loads(l) for l in calls.read_text().splitlines()]
+    text = doc.read_text()
+    script = '\n'.join(re.findall(r'^```bash\n(.*?)^```', text, flags=re.M | re.S))
+    r = subprocess.run(['bash', '-ec', script], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, f'the bash blocks of {doc.name} fail to run as a script:\n{r.stderr}'
+    return [json.loads(l) for l in calls.read_text().splitlines()] if calls.exists() else []
 
 
 def make_targets() -> set:
     return set(re.findall(r'^([\w-]+):', (ROOT / 'Makefile').read_text(), flags=re.M))
+
+
+def options_in_help(argv: list):
+    "The `--options` of `argv` are all named in its command's `--help` (for commands whose parser is built inside main)."
+    tool, args = argv[0], argv[1:]
+    cmd = [sys.executable, str(ROOT / args[0])] if tool == 'python' else [str(Path(sys.executable).parent / tool)]
+    usage = subprocess.run([*cmd, '--help'], capture_output=True, text=True, timeout=120).stdout
+    unknown = [a.split('=')[0] for a in args if a.startswith('--') and a.split('=')[0] not in usage]
+    assert usage and not unknown, f'{shlex.join(argv)}: no option {unknown} in its --help'
+
+
+def train_params(args: list) -> list:
+    "The `-p NAME VALUE` triples of a papermill command line (the `-y` YAML ones are papermill's to parse)."
+    out, i = [], 0
+    while i < len(args):
+        if args[i] == '-p': out += args[i:i + 3]; i += 3
+        else: i += 1
+    return out
 
 
 def check_call(argv: list):
@@ -66,8 +86,15 @@ def check_call(argv: list):
             if '=' in a:
                 name, value = a.split('=', 1)
                 assert re.search(rf'^{name} \?=', mk, flags=re.M), f'make {a}: the Makefile has no variable {name}'
-                if name == 'ARGS': check_call(['depthpose-train', *shlex.split(value)])
+                if name == 'ARGS': check_call(['depthpose-train', *train_params(shlex.split(value))])
                 if name == 'ABLATION': check_call(['depthpose-train', '-p', 'ablation', value])
+        return
+    if tool == 'torchrun':
+        inner = args[args.index('--no-python') + 1:]
+        return check_call([Path(inner[0]).name, *inner[1:]])
+    if tool == 'papermill':
+        assert (ROOT / args[0]).is_file(), f'papermill {args[0]}: no such notebook'
+        if Path(args[0]).name == 'train.ipynb': check_call(['depthpose-train', *train_params(args)])
         return
     if tool == 'depthpose-train':
         from depthpose_nb import launch
@@ -79,20 +106,27 @@ def check_call(argv: list):
         from depthpose_nb import predict
         predict.build_parser().parse_args(args)
     elif tool == 'python':
-        script = ROOT / args[0]
-        assert script.is_file(), f'{args[0]}: no such script'
-        usage = subprocess.run([sys.executable, str(script), '--help'], capture_output=True, text=True, timeout=120).stdout
-        unknown = [a.split('=')[0] for a in args[1:] if a.startswith('--') and a.split('=')[0] not in usage]
-        assert not unknown, f'{args[0]} has no option {unknown}'
-    else: raise AssertionError(f'the README calls {tool}, which the test does not know how to check')
+        assert (ROOT / args[0]).is_file(), f'{args[0]}: no such script'
+        options_in_help(argv)
+    elif tool in ('depthpose-export', 'depthpose-study', 'tensorboard'): options_in_help(argv)
+    else: raise AssertionError(f'{tool}: the test does not know how to check this command')
 
 
-def test_every_readme_command_exists_and_parses(tmp_path):
-    calls = readme_calls(tmp_path)
-    assert {c[0] for c in calls} >= {'make', 'depthpose-predict', 'depthpose-train', 'depthpose-eval'}, calls
+@pytest.mark.parametrize('doc', ['README.md', 'docs/usage.md'])
+def test_every_documented_command_exists_and_parses(tmp_path, doc):
+    calls = doc_calls(tmp_path, ROOT / doc)
+    assert len(calls) >= 4, calls
     for c in calls:
         try: check_call(c)
-        except SystemExit as e: raise AssertionError(f'README command {shlex.join(c)} does not parse (exit {e.code})')
+        except SystemExit as e: raise AssertionError(f'{doc}: the command {shlex.join(c)} does not parse (exit {e.code})')
+
+
+def test_check_call_catches_a_wrong_command():
+    "The checker itself: a misspelt parameter, option, target or script fails."
+    for bad in (['depthpose-train', '-p', 'ablaton', 'full'], ['depthpose-eval', '--checkpont', 'x'], ['make', 'trian'],
+                ['python', 'data_scripts/prepare_kitti.py'], ['make', 'train', 'ABLATION=fulll'],
+                ['python', 'data_scripts/prepare_kitti_raw.py', '--outt', 'x']):
+        with pytest.raises((AssertionError, SystemExit)): check_call(bad)
 
 
 def test_readme_python_snippet_runs(tmp_path, monkeypatch):
