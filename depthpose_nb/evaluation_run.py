@@ -137,7 +137,7 @@ def own_sequences(depth_net, pose_net, data_path, sequences=None, height: int = 
     """Helper: the no-ground-truth test of the `sequences` (default all) of a folder of videos `data_path`:
     dict(photometric={sequence: PHOTO_KEYS, 'mean': pooled}, trajectories={sequence: dict(pred (N, 3) list)}).
     `intrinsics`/`static_threshold` None: those of the folder's earlier extraction (its manifest), else the defaults.
-    `pred_dir`: also the predicted trajectories, a KITTI pose file SEQUENCE.txt each (`protocols.write_pose_predictions`)."""
+    `pred_dir`: also the predicted trajectories, a KITTI pose file SEQUENCE.txt each (`exchange.write_pose_predictions`)."""
     if pose_net is None:
         raise ValueError("the test without ground truth warps each frame with the pose network, and this checkpoint has none")
     old = folder.extraction_settings(data_path)

@@ -4,7 +4,7 @@
 
 # %% ../nbs/34_protocols.ipynb #c5bead94
 from __future__ import annotations
-import io, json, zipfile
+import json
 from pathlib import Path
 import numpy as np
 import torch
@@ -13,15 +13,15 @@ from tqdm import tqdm
 
 from . import evaluation, geometry, kitti, make3d, photometric
 from .inference import _EvalMode, _device_of, predict_depth_batch, resize_depth
-from .data import (MissingDataError, OdometrySnippets, atomic_write, read_depth_png, read_image2_calib,
-                               read_kitti_poses, read_mask_png, resize_image, write_kitti_poses)
+from .data import (MissingDataError, OdometrySnippets, read_depth_png, read_image2_calib, read_kitti_poses,
+                               read_mask_png, resize_image)
+from .exchange import camera2_relative, read_disparities, read_pose_predictions, write_disparities, write_pose_predictions
 
 # %% auto #0
-__all__ = ['DATASETS', 'DEFAULT_CAPS', 'PREPARE_HINTS', 'DISPARITY_KEY', 'PHOTO_KEYS', 'MOVING_KEYS', 'POSE_KEYS', 'DEPTH_KEYS',
-           'resolve_eigen_files', 'eval_eigen', 'write_disparities', 'read_disparities', 'eval_eigen_disparities',
-           'pose_metrics', 'plot_trajectory', 'run_sequence', 'eval_odometry', 'camera0_poses', 'camera2_relative',
-           'write_pose_predictions', 'read_pose_predictions', 'eval_pose_files', 'pair_photometric_sums',
-           'photometric_test', 'evaluate_sequences', 'eval_synthetic', 'eval_make3d']
+__all__ = ['DATASETS', 'DEFAULT_CAPS', 'PREPARE_HINTS', 'PHOTO_KEYS', 'MOVING_KEYS', 'POSE_KEYS', 'DEPTH_KEYS',
+           'resolve_eigen_files', 'eval_eigen', 'eval_eigen_disparities', 'pose_metrics', 'plot_trajectory',
+           'run_sequence', 'eval_odometry', 'eval_pose_files', 'pair_photometric_sums', 'photometric_test',
+           'evaluate_sequences', 'eval_synthetic', 'eval_make3d']
 
 # %% ../nbs/34_protocols.ipynb #6c33d7cf
 DATASETS = ('synthetic', 'kitti', 'kitti_odom', 'make3d', 'folder')
@@ -137,53 +137,6 @@ def eval_eigen(depth_net, kitti_root, gt_depths_path=None, height: int = 192, wi
                        min_depth, batch_size, device, img_ext, depth_range, max_images, progress=progress)[_cap_key(max_depth)]
 
 # %% ../nbs/34_protocols.ipynb #005bcb7a
-DISPARITY_KEY = 'disps'                 # the array of an .npz disparity file
-
-def write_disparities(path, disps) -> Path:
-    """Write disparities `(N, H, W)` (the scaled disparity of `photometric.disp_to_depth`, 1/m up to scale, at network
-    resolution, in the split's order) as float32 in monodepth2's exchange layout: `.npy` (`np.save`, the file its
-    `--save_pred_disps` writes as `disps_SPLIT_split.npy`) or `.npz` (the array under the key 'disps'), atomically."""
-    path, d = Path(path), np.asarray(disps, dtype=np.float32)
-    if d.ndim != 3: raise ValueError(f"disparities must be an (N, H, W) array, got shape {d.shape}")
-    buf = io.BytesIO()
-    if path.suffix == '.npy': np.save(buf, d)
-    elif path.suffix == '.npz': np.savez(buf, **{DISPARITY_KEY: d})
-    else: raise ValueError(f"{path}: a disparity file ends in .npy (monodepth2's layout) or .npz (key '{DISPARITY_KEY}')")
-    atomic_write(path, buf.getvalue())
-    return path
-
-def _load_array(path):
-    "Helper: the array of an .npy file, or of an .npz file (its 'disps', else its only array); ValueError if neither."
-    with open(path, 'rb') as f: magic = f.read(6)
-    if magic != b'\x93NUMPY' and magic[:4] != b'PK\x03\x04':
-        raise ValueError(f"'{path}' is not a NumPy .npy / .npz file (monodepth2 writes its disparities with np.save)")
-    try:
-        z = np.load(path, allow_pickle=False)
-        if not isinstance(z, np.lib.npyio.NpzFile): return z
-        with z:
-            names = list(z.files)
-            if DISPARITY_KEY in names or len(names) == 1: return z[DISPARITY_KEY if DISPARITY_KEY in names else names[0]]
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as e:
-        raise ValueError(f"cannot read '{path}' as a NumPy array: {e}") from None
-    raise ValueError(f"{path}: an .npz disparity file holds the array '{DISPARITY_KEY}' (or a single array); it has "
-                     f"{', '.join(names) or 'none'}")
-
-def read_disparities(path) -> np.ndarray:
-    """Read a disparity file in monodepth2's exchange layout (`write_disparities`) -> `(N, H, W)` float32 (float64 kept),
-    checked: N x H x W, floats, every value finite and > 0 (a disparity is an inverse depth)."""
-    path = Path(path)
-    if not path.is_file(): raise FileNotFoundError(f"disparity file not found: '{path}'" + (" (a folder)" if path.is_dir() else ""))
-    d = _load_array(path)
-    if d.ndim != 3 or 0 in d.shape:
-        raise ValueError(f"{path}: disparities must be an (N, H, W) array (N maps at network resolution), got shape {d.shape}")
-    if d.dtype not in (np.float32, np.float64): raise ValueError(f"{path}: disparities must be float32 (or float64), got {d.dtype}")
-    for bad, what in ((~np.isfinite(d), 'NaN or inf'), (d <= 0, 'a disparity <= 0 (disparities are inverse depths, > 0)')):
-        per_map = bad.any(axis=(1, 2))
-        if per_map.any():
-            i = int(np.argmax(per_map))
-            raise ValueError(f"{path}: disparity map {i} (split line {i + 1}) holds {what}; {int(per_map.sum())} of {len(d)} maps do")
-    return d
-
 def eval_eigen_disparities(disp_file, kitti_root, gt_depths_path=None, caps=(80.,), split='eigen', min_depth: float = 1e-3,
                            max_images: int = 0, progress: bool = False) -> dict:
     """Table I protocol on disparities predicted elsewhere (`read_disparities`: monodepth2's `disps_SPLIT_split.npy`, or
@@ -317,40 +270,6 @@ def eval_odometry(pose_net, odom_root, sequences=('09', '10'), height: int = 192
     return res
 
 # %% ../nbs/34_protocols.ipynb #d9d2aeea
-def camera0_poses(rel, T_c_0) -> np.ndarray:
-    """Predicted relative poses of camera 2 (the images') `T_{t<-t+1}` `(N-1,4,4)` -> `(N,4,4)` camera-0 camera-to-world
-    poses in the first camera-0 frame, KITTI's convention: `inv(T_c_0) @ P_t @ T_c_0`, `P = evaluation.accumulate_poses(rel)`."""
-    T = np.asarray(T_c_0, dtype=np.float64)
-    return np.linalg.inv(T) @ evaluation.accumulate_poses(rel) @ T
-
-def camera2_relative(poses_c0, T_c_0) -> np.ndarray:
-    """`(N,4,4)` camera-0 camera-to-world poses (a KITTI pose file, any world frame) -> `(N-1,4,4)` camera-2 relative poses
-    `T_{t<-t+1} = T_c_0 @ inv(Q_t) @ Q_{t+1} @ inv(T_c_0)`, what `pose_metrics` takes (`camera0_poses` undone)."""
-    T = np.asarray(T_c_0, dtype=np.float64)
-    return T @ evaluation.relative_poses(poses_c0) @ np.linalg.inv(T)
-
-def write_pose_predictions(folder, sequence, rel, T_c_0) -> Path:
-    "Helper: write `folder/SEQUENCE.txt`, the KITTI pose file (`data.write_kitti_poses`) of `camera0_poses(rel, T_c_0)`."
-    f = Path(folder) / f'{sequence}.txt'
-    write_kitti_poses(f, camera0_poses(rel, T_c_0))
-    return f
-
-def read_pose_predictions(path) -> np.ndarray:
-    """Read a predicted KITTI pose file (`data.read_kitti_poses`: 12 finite numbers a line) -> `(N,4,4)`, checked to hold
-    rigid transforms (rotation part orthonormal to 1e-3, determinant +1)."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"pose file not found: '{path}' (a folder of predictions holds one KITTI pose file "
-                                "SEQUENCE.txt per test sequence)")
-    Q = read_kitti_poses(path)
-    R = Q[:, :3, :3]
-    bad = (np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2)) > 1e-3) | (np.linalg.det(R) < 0)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise ValueError(f"{path}: pose {i + 1}'s 3x3 part is not a rotation (R^T R != I or det R < 0); a KITTI pose line is "
-                         "the row-major [R | t] of a camera-to-world pose")
-    return Q
-
 def eval_pose_files(pred_dir, root, sequences=('09', '10'), align: str = 'scale', lengths=None, step: int | None = None,
                     plot_dir=None) -> dict:
     """Table II + KITTI odometry protocol on trajectories predicted elsewhere: `pred_dir/SEQ.txt` per sequence (camera-0
