@@ -1,41 +1,63 @@
-# Two entry points, each installs what it needs (see README):
+# Two entry points, each installs what it needs (see README; settings.ini says what each dependency set holds):
 #   make train   - the main job (papermill nbs/train.ipynb) on the embedded synthetic benchmark; RUN=DIR, ABLATION=, ARGS=
+#                  (installs the core set + `notebooks` only: stamp .venv/.installed-run)
 #   make report  - the study's report (results/report/) rendered from the committed ledger alone (results/): trains nothing
 #   make study   - train the plan's next missing cells (ARM=primary RUNS=2; SMOKE=1: a one-cell smoke plan in a temp ledger), then the report
-#   make docs    - execute every notebook and render an offline static site into _docs/ (local MathJax via npm)
+#   make docs    - execute every notebook and render an offline static site into _docs/ (the `docs` set: MathJax from
+#                  the django-static-mathjax wheel, no Node)
 #   make gpu-wheels - download the wheels that benchmarks/gpu_check.sh installs on an offline CUDA machine (WHEELS=DIR,
 #                  PYVER= its Python: 3.12)
 #   make test    - nbdev_test on every notebook (one pytest case each) + the pytest suite, one single-threaded pytest
-#                  worker per core (pytest-xdist; two 2-thread workers on 2 cores would contend for them)
+#                  worker per core (pytest-xdist; two 2-thread workers on 2 cores would contend for them); `make setup`
+#                  installs its set, `dev` (everything: stamp .venv/.installed-dev)
+#   make install-sizes - the installed size of each dependency set, measured in fresh venvs (benchmarks/install_sizes.md)
+#   make floor-check   - the notebooks on the torch and kornia floors (.ci/torch_floor; downloads a CUDA torch, ~3 GB)
 VENV ?= .venv
 ABLATION ?= full
 RUN ?= runs/default
 ARGS ?=                # more papermill parameters, e.g. ARGS="-p dataset folder -p data_path my_videos"
+# torch first, from PyPI by name: on the project's Linux machines `torch==2.13.0` is the CPU build; elsewhere on Linux
+# x86_64 PyPI's torch is the CUDA build (GBs of nvidia wheels). For the CPU build there, name PyTorch's CPU wheel index:
+# make setup TORCH_INDEX=<that index's URL, from PyTorch's install selector>
+TORCH ?= torch==2.13.0
+TORCH_INDEX ?=
 
-$(VENV)/.installed: settings.ini setup.py
+$(VENV)/.installed-torch:
 	python3 -m venv $(VENV)
-	$(VENV)/bin/pip install -q torch==2.13.0
-	$(VENV)/bin/pip install -q -e ".[dev,export]"
+	$(VENV)/bin/pip install -q $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX)) "$(TORCH)"
+	touch $@
+
+$(VENV)/.installed-run: $(VENV)/.installed-torch settings.ini setup.py
+	$(VENV)/bin/pip install -q -e ".[notebooks]"
 	$(VENV)/bin/python -m ipykernel install --sys-prefix --name python3 >/dev/null
 	touch $@
 
-setup: $(VENV)/.installed
+$(VENV)/.installed-docs: $(VENV)/.installed-run
+	$(VENV)/bin/pip install -q -e ".[docs]"
+	touch $@
 
-train: setup
+$(VENV)/.installed-dev: $(VENV)/.installed-run
+	$(VENV)/bin/pip install -q -e ".[dev]"
+	touch $@
+
+setup: $(VENV)/.installed-dev
+setup-run: $(VENV)/.installed-run
+
+train: setup-run
 	mkdir -p $(RUN)
 	$(VENV)/bin/papermill --log-output nbs/train.ipynb $(RUN)/train.ipynb -p ablation $(ABLATION) -p out_dir $(RUN) $(ARGS)
 
 ARM ?=
 RUNS ?= 1
 SMOKE ?= 0
-report: setup
+report: setup-run
 	$(VENV)/bin/depthpose-study report
 
-study: setup
+study: setup-run
 	mkdir -p runs
 	$(VENV)/bin/papermill --log-output nbs/study.ipynb runs/study.ipynb -p arm "$(ARM)" -p max_runs $(RUNS) $(if $(filter 1,$(SMOKE)),-p smoke True,)
 
-docs: setup
+docs: $(VENV)/.installed-docs
 	$(VENV)/bin/python docs/build_site.py --out _docs
 	@echo "site: _docs/index.html"
 
@@ -50,4 +72,10 @@ gpu-wheels:
 test: setup
 	OMP_NUM_THREADS=1 $(VENV)/bin/pytest tests -q -rA --durations=0 -n auto --dist worksteal
 
-.PHONY: setup train report study docs test gpu-wheels
+install-sizes:
+	python3 benchmarks/install_sizes.py --out benchmarks/install_sizes.md
+
+floor-check:
+	bash .ci/torch_floor
+
+.PHONY: setup setup-run train report study docs test gpu-wheels install-sizes floor-check

@@ -29,7 +29,7 @@ def test_pins_parse():
 
 def test_wheels_pin_the_versions_settings_ini_pins():
     wheels, settings = wheel_pins(), settings_pins()
-    for name in ('kornia', 'papermill', 'nbdev'):              # the script needs each; settings.ini pins each
+    for name in ('kornia', 'papermill', 'nbdev'):              # the script needs each (settings.ini pins nbdev)
         assert name in wheels, f'benchmarks/gpu_wheels.txt lacks {name}'
     differ = {n: (v, wheels[n]) for n, v in settings.items() if n in wheels and wheels[n] != v}
     assert not differ, f'settings.ini vs benchmarks/gpu_wheels.txt (settings, wheels): {differ}; update the wheel list'
