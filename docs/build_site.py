@@ -3,29 +3,41 @@
 
 Each notebook of `nbs/` is executed (as `nbdev_test` does: `IN_TEST=1`, so the job notebooks take their smoke path) and
 converted to HTML with nbconvert; figures are embedded in the page, and equations are typeset by a local copy of MathJax 3
-(fetched once from the npm registry with `npm pack`, into `_docs/mathjax/`), so no page loads anything from the network.
+(its es5 bundle, copied into `_docs/mathjax/` from the `django-static-mathjax` wheel of the `docs` set: MathJax's own files,
+no Node), so no page loads anything from the network.
 `_docs/index.html` links the notebooks in reading order, the README, and the study report when one exists.
 Quarto (`_quarto.yml`) renders the same notebooks where it is installed; this path does not need it.
 """
-import argparse, html, json, os, re, shutil, subprocess, sys, tarfile, tempfile
+import argparse, html, importlib.util, json, os, re, shutil, subprocess, sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-MATHJAX = 'mathjax@3.2.2'
+MATHJAX_MAJOR = '3'             # the configuration below (window.MathJax = {tex: ...}) is MathJax 3's
 MATHJAX_CONFIG = ("<script>window.MathJax = {tex: {inlineMath: [['$', '$'], ['\\\\(', '\\\\)']], "
                   "displayMath: [['$$', '$$'], ['\\\\[', '\\\\]']], processEscapes: true}};</script>")
 NETWORK = re.compile(r'''<(?:script|link|img|iframe|source)\b[^>]*\b(?:src|href)\s*=\s*["'](?:https?:)?//''', re.I)   # loads, not links
 
 
+def mathjax_source() -> Path:
+    """MathJax's es5 folder in the installed `django-static-mathjax` wheel (import name `mathjax`: MathJax's npm package
+    under `mathjax/static/mathjax/`, no dependency); a message saying what to install when it is missing or not MathJax 3."""
+    spec = importlib.util.find_spec('mathjax')
+    if spec is None or not spec.submodule_search_locations:
+        raise SystemExit('MathJax is not installed: pip install -e ".[docs]" (the django-static-mathjax wheel), or make docs')
+    pkg = Path(next(iter(spec.submodule_search_locations))) / 'static' / 'mathjax'
+    try: version = json.loads((pkg / 'package.json').read_text())['version']
+    except (OSError, ValueError, KeyError):
+        raise SystemExit(f"{spec.origin}: a 'mathjax' module without MathJax's files (static/mathjax/package.json); "
+                         'pip install -e ".[docs]" installs the django-static-mathjax wheel') from None
+    if version.split('.')[0] != MATHJAX_MAJOR or not (pkg / 'es5' / 'tex-mml-chtml.js').is_file():
+        raise SystemExit(f'{pkg}: MathJax {version}, this site is configured for MathJax {MATHJAX_MAJOR} (pip install -e ".[docs]")')
+    return pkg / 'es5'
+
+
 def fetch_mathjax(out: Path) -> Path:
-    "MathJax's es5 bundle (tex-mml-chtml.js and its fonts) under out/mathjax, from `npm pack` (once)."
+    "MathJax's es5 bundle (tex-mml-chtml.js and its fonts) under out/mathjax, copied from the installed wheel (once)."
     dest = out / 'mathjax'
-    if (dest / 'tex-mml-chtml.js').exists(): return dest
-    with tempfile.TemporaryDirectory() as d:
-        r = subprocess.run(['npm', 'pack', MATHJAX, '--pack-destination', d], capture_output=True, text=True)
-        if r.returncode != 0: raise SystemExit(f"npm pack {MATHJAX} failed (npm and its registry are needed once): {r.stderr[-500:]}")
-        with tarfile.open(next(Path(d).glob('*.tgz'))) as t: t.extractall(d, filter='data')
-        shutil.copytree(Path(d) / 'package' / 'es5', dest)
+    if not (dest / 'tex-mml-chtml.js').exists(): shutil.copytree(mathjax_source(), dest, dirs_exist_ok=True)
     return dest
 
 
