@@ -15,7 +15,7 @@ from . import evaluation, geometry, networks
 from .checkpoint import load_models
 from .config import resolve_device
 from .data import resize_image
-from .media import NO_INTRINSICS, colorize_depth, iter_frames, list_inputs, read_intrinsics
+from .media import NO_H264, NO_INTRINSICS, VideoWriter, colorize_depth, h264_available, iter_frames, list_inputs, read_intrinsics
 from .inference import predict_depth_batch, resize_depth
 
 # %% auto #0
@@ -124,6 +124,7 @@ def predict(checkpoint, inputs, out_dir, height: int | None = None, width: int |
                scale=scale, inputs=[])
     total = sum(len(s['frames']) if isinstance(s['frames'], list) else (s['frames'] or 0) for s in sources)
     if intrinsics is None: warnings.warn(NO_INTRINSICS)           # once, before the progress bar starts
+    if any(s['kind'] == 'video' for s in sources) and not h264_available(): warnings.warn(NO_H264)   # likewise
     bar = tqdm(total=total or None, desc='frames', unit='frame', disable=not progress)
     for s, (stem, prefix) in zip(sources, output_names(sources)):
         s = {**s, 'name': stem}                                    # every file of this input starts with its own stem
@@ -143,12 +144,11 @@ def predict(checkpoint, inputs, out_dir, height: int | None = None, width: int |
             cv2.imwrite(str(out / f'{name}_depth.png'), col[..., ::-1])
             if save_png16: cv2.imwrite(str(out / f'{name}_depth16.png'), np.clip(np.round(depth * 256), 0, 65535).astype(np.uint16))
             if s['kind'] == 'video':
-                if writer is None:
-                    writer = cv2.VideoWriter(str(out / f"{s['name']}_depth.mp4"), cv2.VideoWriter_fourcc(*'mp4v'),
-                                             s['fps'] or 10., (col.shape[1], col.shape[0]))
-                writer.write(col[..., ::-1])
+                if writer is None: writer = VideoWriter(out / f"{s['name']}_depth.mp4", s['fps'] or 10., warn=False)
+                writer.write(col)
             n += 1; bar.update(1)
-        if writer is not None: writer.release(); entry['files'].append(f"{s['name']}_depth.mp4")
+        if writer is not None:
+            writer.close(); entry['files'].append(f"{s['name']}_depth.mp4"); entry['video_codec'] = writer.codec
         if n == 0: raise ValueError(f"'{s['path']}': no frame could be read")
         entry['frames'] = n
         if seq and poses is not None and n >= 2:
