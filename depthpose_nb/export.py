@@ -13,8 +13,8 @@ from .checkpoint import load_models
 from .data import free_bytes
 
 # %% auto #0
-__all__ = ['EXPORT_FORMATS', 'DepthExport', 'PoseExport', 'pose_path', 'check_export_target', 'export_size', 'export_checkpoint',
-           'main']
+__all__ = ['EXPORT_FORMATS', 'ONNX_MIN_TORCH', 'DepthExport', 'PoseExport', 'pose_path', 'check_export_target', 'export_size',
+           'export_checkpoint', 'main']
 
 # %% ../nbs/24_export.ipynb #dc2615fd
 class DepthExport(torch.nn.Module):
@@ -96,6 +96,13 @@ def _write_all(jobs: list) -> list:
         if stale: stale.unlink(missing_ok=True)     # the weights of the ONNX file just replaced (the new one holds its own)
     return [job[3] for job in jobs]
 
+ONNX_MIN_TORCH = (2, 8)   # the oldest torch whose ONNX export of these networks was run (.ci/torch_floor NBS=24_export):
+                          # 2.8.0 and 2.9.1 pass; 2.7.1 fixes the batch size at the example's 1; 2.5.1 fails to convert
+
+def _release(version: str) -> tuple:
+    "Helper: (major, minor) of a version string such as '2.13.0+cpu'."
+    return tuple(int(v) for v in version.split('+')[0].split('.')[:2])
+
 def export_checkpoint(checkpoint, out, fmt: str = 'onnx', pose: bool = False, height: int | None = None,
                       width: int | None = None, force: bool = False) -> list:
     """Write the depth network of `checkpoint` (a depthpose_nb checkpoint or a monodepth2 model folder) to `out` as `fmt`
@@ -107,6 +114,9 @@ def export_checkpoint(checkpoint, out, fmt: str = 'onnx', pose: bool = False, he
     if pose: check_export_target(pose_path(out), force)
     networks.check_given_sides(height, width)                      # before the checkpoint is read
     if fmt == 'onnx':
+        if _release(torch.__version__) < ONNX_MIN_TORCH:
+            raise RuntimeError(f"ONNX export needs torch >= {'.'.join(map(str, ONNX_MIN_TORCH))} (older torch's exporter fixes the "
+                               f"batch size or fails to convert these networks); this is torch {torch.__version__}")
         try: import onnxscript  # noqa: F401  (torch's ONNX exporter needs it)
         except ImportError: raise ImportError("ONNX export needs the export extras: pip install -e '.[export]'") from None
     dn, pn, meta = load_models(checkpoint, 'cpu')
