@@ -3,13 +3,14 @@
 #                  (installs the core set + `notebooks` only: stamp .venv/.installed-run)
 #   make report  - the study's report (results/report/) rendered from the committed ledger alone (results/): trains nothing
 #   make study   - train the plan's next missing cells (ARM=primary RUNS=2; SMOKE=1: a one-cell smoke plan in a temp ledger), then the report
-#   make docs    - execute every notebook and render an offline static site into _docs/ (the `docs` set: MathJax from
-#                  the django-static-mathjax wheel, no Node)
+#   make docs    - execute every notebook once (nbdev_test, as make test does) and render an offline static site from
+#                  that execution into _docs/ (the `docs` set: MathJax from the django-static-mathjax wheel, no Node)
 #   make gpu-wheels - download the wheels that benchmarks/gpu_check.sh installs on an offline CUDA machine (WHEELS=DIR,
 #                  PYVER= its Python: 3.12)
 #   make test    - nbdev_test on every notebook (one pytest case each) + the pytest suite, one single-threaded pytest
 #                  worker per core (pytest-xdist; two 2-thread workers on 2 cores would contend for them); `make setup`
-#                  installs its set, `dev` (everything: stamp .venv/.installed-dev)
+#                  installs its set, `dev` (everything: stamp .venv/.installed-dev); DOCS_OUT=DIR (CI: _docs): the same
+#                  run also renders each notebook it executed into DIR and the site's index page, a page that fails fails
 #   make install-sizes - the installed size of each dependency set, measured in fresh venvs (benchmarks/install_sizes.md)
 #   make floor-check   - the notebooks on the torch and kornia floors (.ci/torch_floor; downloads a CUDA torch, ~3 GB)
 VENV ?= .venv
@@ -69,8 +70,9 @@ gpu-wheels:
 	  -d $(WHEELS) -r benchmarks/gpu_wheels.txt
 	@echo "wheels: $(WHEELS) (bash benchmarks/gpu_check.sh with WHEELS=$(WHEELS))"
 
+DOCS_OUT ?=
 test: setup
-	OMP_NUM_THREADS=1 $(VENV)/bin/pytest tests -q -rA --durations=0 -n auto --dist worksteal
+	OMP_NUM_THREADS=1 $(if $(DOCS_OUT),DOCS_OUT=$(DOCS_OUT)) $(VENV)/bin/pytest tests -q -rA --durations=0 -n auto --dist worksteal
 
 install-sizes:
 	python3 benchmarks/install_sizes.py --out benchmarks/install_sizes.md
