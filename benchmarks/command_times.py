@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """What the README's commands cost on this machine: wall time and disk, measured, into results/command_times.{json,md}.
 
-    .venv/bin/python benchmarks/command_times.py --targets setup render test report   # in a fresh clone of HEAD
+    .venv/bin/python benchmarks/command_times.py --targets setup-run setup render "test DOCS_OUT=_docs" report
     .venv/bin/python benchmarks/command_times.py --ledger                         # make train, from the study's records
 
 `--targets`: each `make TARGET` (`render`: the benchmark's rendering, which the first `make train` does) runs, in the
@@ -44,8 +44,8 @@ def time_targets(targets: list, log=print) -> dict:
         for t in targets:
             before = {c: du(clone / c) for c in CREATED}
             load0, t0 = os.getloadavg()[0], time.perf_counter()
-            log(f"{' '.join(COMMANDS.get(t, ['make', t]))} (in {clone}) ...")
-            cmd = COMMANDS.get(t, ['make', t])
+            log(f"{' '.join(COMMANDS.get(t, ['make', *t.split()]))} (in {clone}) ...")
+            cmd = COMMANDS.get(t, ['make', *t.split()])
             r = subprocess.run(cmd, cwd=clone, capture_output=True, text=True)
             wall = time.perf_counter() - t0
             if r.returncode != 0: raise SystemExit(f'{" ".join(cmd)} failed ({r.returncode}):\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}')
@@ -95,9 +95,11 @@ def to_markdown(entries: dict) -> str:
     return '\n'.join(lines) + '\n'
 
 
-README_ORDER = ('setup', 'render', 'train_full', 'train_baseline', 'test', 'report', 'docs')
-README_WHAT = dict(setup='install (the first command of either)', render="the benchmark, rendered by the first `make train`", train_full='the main job, 550 steps',
-                   train_baseline='its baseline, 550 steps', test='the tests', report="the study's report, from the ledger", docs='the rendered notebooks')
+README_ORDER = ('setup-run', 'setup', 'render', 'train_full', 'train_baseline', 'test DOCS_OUT=_docs', 'test', 'report')
+README_WHAT = {'setup-run': "install what `make train` needs (its first step)", 'setup': 'install the rest for `make test`',
+               'test DOCS_OUT=_docs': 'the tests, and the offline site from their run (CI)'}
+README_WHAT.update(render="the benchmark, rendered by the first `make train`", train_full='the main job, 550 steps',
+                   train_baseline='its baseline, 550 steps', test='the tests', report="the study's report, from the ledger")
 
 
 def readme_table(entries: dict) -> str:
