@@ -2,7 +2,7 @@
 """What the README's commands cost on this machine: wall time and disk, measured, into results/command_times.{json,md}.
 
     .venv/bin/python benchmarks/command_times.py --targets setup-run setup render "test DOCS_OUT=_docs" report
-    .venv/bin/python benchmarks/command_times.py --ledger                         # make train, from the study's records
+    .venv/bin/python benchmarks/command_times.py --ledger --readme                # make train, from the study's records
 
 `--targets`: each `make TARGET` (`render`: the benchmark's rendering, which the first `make train` does) runs, in the
 order given, in one fresh `git clone` of the repository's HEAD (a temporary folder), so `setup` installs from nothing
@@ -114,12 +114,24 @@ def readme_table(entries: dict) -> str:
     return '\n'.join(lines)
 
 
+def update_readme(readme: Path, entries: dict) -> bool:
+    "Replace the README's cost table (the block that starts with readme_table's header) by `readme_table(entries)`."
+    text = readme.read_text()
+    head = readme_table({}).splitlines()[0]
+    i = text.index(head)
+    j = text.find('\n\n', i)
+    new = text[:i] + readme_table(entries) + text[j:]
+    if new != text: readme.write_text(new)
+    return new != text
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--targets', nargs='*', default=[], help='make targets to time, in order, in one fresh clone')
     p.add_argument('--ledger', action='store_true', help="make train's cost from the study's committed records")
     p.add_argument('--run-folder', type=Path, default=None, help='a finished main-job run folder, for its disk size')
     p.add_argument('--out', type=Path, default=OUT)
+    p.add_argument('--readme', action='store_true', help="also rewrite README.md's cost table from the JSON")
     a = p.parse_args(argv)
     entries = json.loads(a.out.read_text()) if a.out.exists() else {}
     if a.ledger: entries.update(ledger_train(ROOT / 'results' / 'records' / 'main', a.run_folder))
@@ -128,6 +140,7 @@ def main(argv=None):
     a.out.write_text(json.dumps(entries, indent=1) + '\n')
     a.out.with_suffix('.md').write_text(to_markdown(entries))
     print(to_markdown(entries))
+    if a.readme and update_readme(ROOT / 'README.md', entries): print('README.md: cost table rewritten')
     return 0
 
 
