@@ -35,8 +35,8 @@ def git(*args, cwd=ROOT) -> str:
     return subprocess.run(['git', *args], cwd=cwd, capture_output=True, text=True, check=True).stdout.strip()
 
 
-def time_targets(targets: list, log=print) -> dict:
-    "`make TARGET` for each target in one fresh clone of HEAD: {target: entry}."
+def time_targets(targets: list, log=print, log_dir: Path | None = None) -> dict:
+    "`make TARGET` for each target in one fresh clone of HEAD: {target: entry}; each command's output into `log_dir`."
     out, commit = {}, git('rev-parse', '--short', 'HEAD')
     with tempfile.TemporaryDirectory(prefix='command_times_') as d:
         clone = Path(d) / 'clone'
@@ -48,6 +48,7 @@ def time_targets(targets: list, log=print) -> dict:
             cmd = COMMANDS.get(t, ['make', *t.split()])
             r = subprocess.run(cmd, cwd=clone, capture_output=True, text=True)
             wall = time.perf_counter() - t0
+            if log_dir: Path(log_dir).mkdir(parents=True, exist_ok=True); (Path(log_dir) / f"{t.replace(' ', '_')}.log").write_text(r.stdout + r.stderr)
             if r.returncode != 0: raise SystemExit(f'{" ".join(cmd)} failed ({r.returncode}):\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}')
             added = {c: du(clone / c) - before[c] for c in CREATED}
             out[t] = dict(command=' '.join(cmd), how='fresh clone, in order ' + ' -> '.join(targets), commit=commit,
@@ -131,11 +132,12 @@ def main(argv=None):
     p.add_argument('--ledger', action='store_true', help="make train's cost from the study's committed records")
     p.add_argument('--run-folder', type=Path, default=None, help='a finished main-job run folder, for its disk size')
     p.add_argument('--out', type=Path, default=OUT)
+    p.add_argument('--log-dir', type=Path, default=None, help="keep each timed command's output there")
     p.add_argument('--readme', action='store_true', help="also rewrite README.md's cost table from the JSON")
     a = p.parse_args(argv)
     entries = json.loads(a.out.read_text()) if a.out.exists() else {}
     if a.ledger: entries.update(ledger_train(ROOT / 'results' / 'records' / 'main', a.run_folder))
-    if a.targets: entries.update(time_targets(a.targets))
+    if a.targets: entries.update(time_targets(a.targets, log_dir=a.log_dir))
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(entries, indent=1) + '\n')
     a.out.with_suffix('.md').write_text(to_markdown(entries))
