@@ -150,12 +150,13 @@ def test_readme_python_snippet_runs(tmp_path, monkeypatch):
 
 # ---- numbers --------------------------------------------------------------------------------------------------------
 def test_takeoff_number_is_the_files():
-    runs = json.loads((ROOT / 'benchmarks' / 'takeoff.json').read_text())['runs']
+    data = json.loads((ROOT / 'benchmarks' / 'takeoff.json').read_text())
+    runs, line = data['runs'], data['settings']['takeoff']          # the file's own take-off rule (0.75 x untrained)
     rows = {r['run'].split(':')[0] for r in runs}
-    took = sum(r['mid']['step'] <= 200 and r['mid']['abs_rel'] < 0.75 * r['before']['abs_rel'] for r in runs)
+    took = sum(r['mid']['step'] <= 200 and r['mid']['abs_rel'] < line * r['before']['abs_rel'] for r in runs)
     seeds = {r['seed'] for r in runs}
     want = f'within 200 steps on **{took} of {len(runs)} runs** ({len(rows)} rows x {len(seeds)} seeds'
-    assert want in README, f'the README should say: {want}'
+    assert want in README and f'below {line:g} x the untrained' in README, f'the README should say: {want}, at {line:g} x'
 
 
 def test_monodepth2_speed_numbers_are_the_files():
