@@ -10,7 +10,7 @@ from pathlib import Path
 
 from . import training, numerics
 from .config import validate
-from .checkpoint import load_models
+from .checkpoint import load_models, read_checkpoint
 from .data import atomic_write
 from .study import row_config, updates_per_network, environment, STUDY_ROWS
 from .download import _sha256 as sha256_file
@@ -195,6 +195,8 @@ def run_cell(plan: dict, cell: dict, root=RESULTS, work='runs/ledger', fingerpri
         ck = wdir / 'checkpoints' / 'last.pt'
         init = dict(cell=wcell, sha256=sha256_file(ck))
         cfg = validate({**asdict(cfg), 'init_from': str(ck)})
+    last = out / 'checkpoints' / 'last.pt'
+    start_step = int(read_checkpoint(last).get('step') or 0) if last.exists() else 0     # > 0: this call resumes
     t0 = time.time()
     training.prepare_data(cfg)                                  # renders the benchmark on first use: timed apart
     t1 = time.time(); training.train(cfg)
@@ -202,21 +204,27 @@ def run_cell(plan: dict, cell: dict, root=RESULTS, work='runs/ledger', fingerpri
     t3 = time.time()
     rec = record_from_run(out, cell, cfg, fingerprint, plan['name'], t3 - t0, f"depthpose-study run --cell {cell_id(cell)}",
                           full=full, init=init)
-    rec['timing'] = cell_timing(json.loads((out / 'metrics.json').read_text())['history'], t1 - t0, t2 - t1, t3 - t2)
+    rec['timing'] = cell_timing(json.loads((out / 'metrics.json').read_text())['history'], t1 - t0, t2 - t1, t3 - t2,
+                                start_step)
     path = write_record(record_path(root, rec), rec)
-    log(f"  wrote {path} ({', '.join(f'{k} {v:.0f} s' for k, v in rec['timing'].items())}; writing {time.time() - t3:.1f} s)")
+    log(f"  wrote {path} ({', '.join(f'{k} {v:.0f} s' for k, v in rec['timing'].items() if k.endswith('_s'))}; writing {time.time() - t3:.1f} s)")
     return rec
 
-def cell_timing(history: list, prepare_s: float, train_s: float, whole_test_s: float) -> dict:
+def cell_timing(history: list, prepare_s: float, train_s: float, whole_test_s: float, start_step: int = 0) -> dict:
     """Helper: where a cell's wall time went: `prepare_s` (rendering the benchmark if missing, reading the sequences),
     `steps_s` (the training steps themselves: each epoch's mean step time x its steps), `loop_s` (the epochs' loops
     around them: loading batches, the periodic last.pt), `evals_and_checkpoints_s` (the rest of `train`: the per-epoch
-    tests, the epoch checkpoints, setting up) and `whole_test_s` (the final whole-test evaluation)."""
+    tests, the epoch checkpoints, setting up) and `whole_test_s` (the final whole-test evaluation). `start_step`: the
+    step this process resumed from (0: a fresh run); only the steps after it ran in `train_s`, so only they count (and
+    `resumed_at_step` says so), not the epochs an earlier, interrupted attempt trained."""
     ep = [h for h in history if 'train' in h]
-    steps = sum(h['train'].get('seconds', 0.) * (h['step'] - p['step']) for p, h in zip([dict(step=0)] + ep, ep))
-    loop = sum(h.get('seconds', 0.) for h in ep)
-    return dict(prepare_s=prepare_s, steps_s=steps, loop_s=loop - steps, evals_and_checkpoints_s=train_s - loop,
-                whole_test_s=whole_test_s)
+    mine = [(max(p['step'], start_step), h) for p, h in zip([dict(step=0)] + ep, ep) if h['step'] > start_step]
+    steps = sum(h['train'].get('seconds', 0.) * (h['step'] - s) for s, h in mine)
+    loop = sum(h.get('seconds', 0.) for _, h in mine)
+    out = dict(prepare_s=prepare_s, steps_s=steps, loop_s=loop - steps, evals_and_checkpoints_s=train_s - loop,
+               whole_test_s=whole_test_s)
+    if start_step: out['resumed_at_step'] = start_step
+    return out
 
 def run_plan(plan_path=f'{RESULTS}/plan.json', root=RESULTS, work='runs/ledger', arm: str | None = None,
              max_runs: int | None = None, cells: list | None = None, log=print) -> list:
