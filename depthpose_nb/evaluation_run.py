@@ -155,6 +155,68 @@ def own_sequences(depth_net, pose_net, data_path, sequences=None, height: int = 
                 trajectories={s: dict(pred=r[s]['pred_traj']) for s in seqs})
 
 # %% ../nbs/36_evaluation_run.ipynb #fae67b6f
+def _own_test(checkpoint, meta: dict, data_path, sequences, max_depth, intrinsics) -> tuple:
+    """Helper: a run's own test, as its training evaluated it after every epoch: `(dataset, data_path, sequences, max_depth,
+    frames, intrinsics)` from the checkpoint's configuration (the arguments given win); a clear error for a checkpoint
+    that has none (a monodepth2 folder, no config, a dataset without test sequences, a folder run that held out none)."""
+    run = meta['config'] or {}
+    if meta.get('source') == 'monodepth2':
+        raise ValueError(f"{checkpoint} is a monodepth2 model folder, which has no test set of its own: pass --dataset "
+                         "and --data-path (e.g. --dataset kitti --data-path DIR for the Eigen split)")
+    if not run:
+        raise ValueError(f"checkpoint {checkpoint} records no run configuration (no config in it, no RUN/config.json); "
+                         "pass --dataset and --data-path")
+    if run.get('dataset') not in ('synthetic', 'kitti_odom', 'folder'):
+        raise ValueError(f"the run trained on {run.get('dataset')!r}, which has no test sequences of its own: pass "
+                         "--dataset kitti --data-path DIR (Eigen split), or another --dataset")
+    dataset, data_path, asked = run['dataset'], data_path or data_root(run), sequences
+    sequences = sequences or list(run['test_sequences'])
+    max_depth = run['eval_max_depth'] if max_depth is None else max_depth
+    frames = run['eval_frames']
+    if dataset == 'folder':
+        intrinsics = intrinsics or run.get('intrinsics')
+        made = folder.read_manifest(data_path).get('sequences', {})
+        if not asked and made: sequences = [s for s in sequences if s in made]      # as training held them out
+        if not sequences:
+            raise ValueError("the run held out no sequence (-p test_sequences NAME ...), so it has no test of its own: "
+                             "pass --sequences NAME ... (sequences of its folder) or another --dataset")
+    return dataset, data_path, sequences, max_depth, frames, intrinsics
+
+def _protocol(dataset: str, depth_net, pose_net, data_path, meta: dict, *, own: bool, run: dict, caps, sequences,
+              frames: int, H: int, W: int, dr, post_process, align, plots, split, gt_depths, batch_size, dev, max_images,
+              num_workers, progress, intrinsics, save_pred) -> dict:
+    """Helper: `dataset`'s protocol run on the networks: the results `run_evaluation` puts beside `meta` (depth,
+    depth_per_sequence, pose, make3d, photometric, as the dataset has them); adds the protocol's settings to `meta`."""
+    res = {}
+    if dataset == 'kitti':
+        meta.update(split=str(split), gt_depths=None if gt_depths is None else str(gt_depths))
+        res['depth'] = _eigen_caps(depth_net, data_path, gt_depths, H, W, caps, post_process, split, 1e-3, batch_size, dev,
+                                   None, dr, max_images, num_workers, progress, save_disps=save_pred)
+    elif dataset == 'kitti_odom':
+        seqs = ('09', '10') if sequences is None else sequences
+        if own:
+            root = _odometry_root(data_path)                  # the run's own test: the one loop, frames included
+            tests = {s: OdometrySnippets(root, [s], H, W, frame_ids=(0, 1)) for s in seqs}
+            res.update(_layout(depth_net, pose_net, tests, caps or (80.,), frames, post_process, align, plot_dir=plots,
+                               batch_size=batch_size, device=dev, depth_range=dr, num_workers=num_workers, progress=progress,
+                               pred_dir=save_pred))
+        else:
+            res['pose'] = eval_odometry(pose_net, data_path, seqs, H, W, align, plot_dir=plots, batch_size=batch_size,
+                                        device=dev, num_workers=num_workers, progress=progress, pred_dir=save_pred)
+    elif dataset == 'folder':
+        meta.update(intrinsics=intrinsics)
+        res.update(own_sequences(depth_net, pose_net, data_path, sequences, H, W, frames, dr, intrinsics,
+                                 run.get('static_threshold') if own else None, batch_size, dev, num_workers, progress,
+                                 save_pred))
+    elif dataset == 'make3d':
+        res['make3d'] = eval_make3d(depth_net, data_path, H, W, post_process, caps[0], device=dev, depth_range=dr,
+                                    max_images=max_images, progress=progress)
+    else:
+        res.update(_synthetic(depth_net, pose_net, data_path, sequences, H, W, caps, post_process, align, None, None, plots,
+                              batch_size, dev, dr, num_workers=num_workers, progress=progress, frames=frames,
+                              pred_dir=save_pred))
+    return res
+
 def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_depths=None, max_depth=None,
                    post_process: bool = False, height: int | None = None, width: int | None = None, out_dir=None,
                    device: str = 'auto', sequences=None, split='eigen', align: str = 'scale', batch_size: int = 8,
@@ -179,26 +241,8 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
     depth_net, pose_net, meta = load_models(checkpoint, dev)
     run, frames, own = meta['config'] or {}, 0, dataset is None
     if own:                                     # the run's own test sequences, as the training evaluated them
-        if meta.get('source') == 'monodepth2':
-            raise ValueError(f"{checkpoint} is a monodepth2 model folder, which has no test set of its own: pass --dataset "
-                             "and --data-path (e.g. --dataset kitti --data-path DIR for the Eigen split)")
-        if not run:
-            raise ValueError(f"checkpoint {checkpoint} records no run configuration (no config in it, no RUN/config.json); "
-                             "pass --dataset and --data-path")
-        if run.get('dataset') not in ('synthetic', 'kitti_odom', 'folder'):
-            raise ValueError(f"the run trained on {run.get('dataset')!r}, which has no test sequences of its own: pass "
-                             "--dataset kitti --data-path DIR (Eigen split), or another --dataset")
-        dataset, data_path, asked = run['dataset'], data_path or data_root(run), sequences
-        sequences = sequences or list(run['test_sequences'])
-        max_depth = run['eval_max_depth'] if max_depth is None else max_depth
-        frames = run['eval_frames']
-        if dataset == 'folder':
-            intrinsics = intrinsics or run.get('intrinsics')
-            made = folder.read_manifest(data_path).get('sequences', {})
-            if not asked and made: sequences = [s for s in sequences if s in made]      # as training held them out
-            if not sequences:
-                raise ValueError("the run held out no sequence (-p test_sequences NAME ...), so it has no test of its own: "
-                                 "pass --sequences NAME ... (sequences of its folder) or another --dataset")
+        dataset, data_path, sequences, max_depth, frames, intrinsics = _own_test(checkpoint, meta, data_path, sequences,
+                                                                                 max_depth, intrinsics)
     if own and save_pred is not None: check_save_pred(dataset, save_pred)
     data_path, caps = _data_folder(dataset, data_path), _caps(dataset, max_depth)
     H, W = height or meta['height'] or 192, width or meta['width'] or 640
@@ -212,33 +256,10 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
                          height=H, width=W, size_from=size_from, depth_range=list(dr), post_process=bool(post_process),
                          max_depth=list(caps), align=align, device=str(dev), own_test=own, test_frames=frames))
     if save_pred is not None: res['meta']['saved_predictions'] = str(save_pred)
-    if dataset == 'kitti':
-        res['meta'].update(split=str(split), gt_depths=None if gt_depths is None else str(gt_depths))
-        res['depth'] = _eigen_caps(depth_net, data_path, gt_depths, H, W, caps, post_process, split, 1e-3, batch_size, dev,
-                                   None, dr, max_images, num_workers, progress, save_disps=save_pred)
-    elif dataset == 'kitti_odom':
-        seqs = ('09', '10') if sequences is None else sequences
-        if own:
-            root = _odometry_root(data_path)                  # the run's own test: the one loop, frames included
-            tests = {s: OdometrySnippets(root, [s], H, W, frame_ids=(0, 1)) for s in seqs}
-            res.update(_layout(depth_net, pose_net, tests, caps or (80.,), frames, post_process, align, plot_dir=plots,
-                               batch_size=batch_size, device=dev, depth_range=dr, num_workers=num_workers, progress=progress,
-                               pred_dir=save_pred))
-        else:
-            res['pose'] = eval_odometry(pose_net, data_path, seqs, H, W, align, plot_dir=plots, batch_size=batch_size,
-                                        device=dev, num_workers=num_workers, progress=progress, pred_dir=save_pred)
-    elif dataset == 'folder':
-        res['meta'].update(intrinsics=intrinsics)
-        res.update(own_sequences(depth_net, pose_net, data_path, sequences, H, W, frames, dr, intrinsics,
-                                 run.get('static_threshold') if own else None, batch_size, dev, num_workers, progress,
-                                 save_pred))
-    elif dataset == 'make3d':
-        res['make3d'] = eval_make3d(depth_net, data_path, H, W, post_process, caps[0], device=dev, depth_range=dr,
-                                    max_images=max_images, progress=progress)
-    else:
-        res.update(_synthetic(depth_net, pose_net, data_path, sequences, H, W, caps, post_process, align, None, None, plots,
-                              batch_size, dev, dr, num_workers=num_workers, progress=progress, frames=frames,
-                              pred_dir=save_pred))
+    res.update(_protocol(dataset, depth_net, pose_net, data_path, res['meta'], own=own, run=run, caps=caps, sequences=sequences,
+                         frames=frames, H=H, W=W, dr=dr, post_process=post_process, align=align, plots=plots, split=split,
+                         gt_depths=gt_depths, batch_size=batch_size, dev=dev, max_images=max_images,
+                         num_workers=num_workers, progress=progress, intrinsics=intrinsics, save_pred=save_pred))
     res['meta'].update(seconds=time.time() - t0, date=datetime.datetime.now().isoformat(timespec='seconds'),
                        versions=dict(depthpose_nb=__version__, torch=torch.__version__))
     if out_dir is not None:
