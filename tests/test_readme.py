@@ -121,6 +121,13 @@ def test_every_documented_command_exists_and_parses(tmp_path, doc):
         except SystemExit as e: raise AssertionError(f'{doc}: the command {shlex.join(c)} does not parse (exit {e.code})')
 
 
+def test_readme_shows_the_papermill_command_of_make_train():
+    "The main job's papermill command, as the README gives it, is the one `make train` runs (`make -n`: nothing runs)."
+    made = [l.strip() for l in subprocess.run(['make', '-n', 'train'], cwd=ROOT, capture_output=True, text=True,
+                                              check=True).stdout.splitlines() if 'papermill' in l]
+    assert len(made) == 1 and any(made[0] in b for b in blocks('bash')), f"the README should show make train's command: {made}"
+
+
 def test_check_call_catches_a_wrong_command():
     "The checker itself: a misspelt parameter, option, target or script fails."
     for bad in (['depthpose-train', '-p', 'ablaton', 'full'], ['depthpose-eval', '--checkpont', 'x'], ['make', 'trian'],
