@@ -17,6 +17,8 @@ the markdown is rendered from the whole JSON. tests/test_readme.py checks the RE
 import argparse, json, os, statistics, subprocess, sys, tempfile, time
 from pathlib import Path
 
+from depthpose_nb.download import format_bytes       # the package's one byte formatter (decimal units)
+
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / 'results' / 'command_times.json'
 CREATED = ('.venv', 'data', 'runs', '_docs')
@@ -81,16 +83,12 @@ def fmt_time(s: float) -> str:
     return f'{s:.0f} s' if s < 120 else f'{s / 60:.0f} min'
 
 
-def fmt_bytes(n: int) -> str:
-    return f'{n / 1e9:.1f} GB' if n >= 1e9 else f'{n / 1e6:.0f} MB'
-
-
 def to_markdown(entries: dict) -> str:
     lines = ['Written by `benchmarks/command_times.py` (its docstring gives the commands); one entry per command.', '',
              '| command | wall time | disk it adds | how measured | load (1 min) before / after | commit, date |', '|---|---|---|---|---|---|']
     for e in entries.values():
         wall = fmt_time(e['wall_s']) + (f" (median; {fmt_time(e['wall_min_s'])} to {fmt_time(e['wall_max_s'])})" if 'n' in e else '')
-        disk = ', '.join(f'`{k}` {fmt_bytes(v)}' for k, v in e.get('disk_bytes', {}).items()) or '-'
+        disk = ', '.join(f'`{k}` {format_bytes(v)}' for k, v in e.get('disk_bytes', {}).items()) or '-'
         load = f"{e['load_before']} / {e['load_after']} on {e['cpus']} cores" if 'load_before' in e else '-'
         lines.append(f"| `{e['command']}` | {wall} | {disk} | {e['how']} | {load} | {e.get('commit', '-')}, {e['date']} |")
     return '\n'.join(lines) + '\n'
@@ -110,7 +108,7 @@ def readme_table(entries: dict) -> str:
         if k not in entries: continue
         e = entries[k]
         wall = fmt_time(e['wall_s']) + (f" (median of {e['n']} runs)" if 'n' in e else '')
-        disk = ', '.join(f'{fmt_bytes(v)} in `{d}`' for d, v in e.get('disk_bytes', {}).items()) or '-'
+        disk = ', '.join(f'{format_bytes(v)} in `{d}`' for d, v in e.get('disk_bytes', {}).items()) or '-'
         lines.append(f"| `{e['command']}` | {README_WHAT[k]} | {wall} | {disk} |")
     return '\n'.join(lines)
 
