@@ -11,11 +11,9 @@ import numpy as np
 from tqdm import tqdm
 
 from . import networks
-from .checkpoint import load_models
-from .config import resolve_device
 from .data import write_kitti_poses
 from .media import NO_H264, NO_INTRINSICS, VideoWriter, colorize_depth, h264_available, iter_frames, list_inputs, read_intrinsics
-from .predictor import predict_stream
+from .predictor import Predictor
 
 # %% auto #0
 __all__ = ['write_kitti_trajectory', 'trajectory_plot', 'output_names', 'predict', 'build_parser', 'main']
@@ -76,10 +74,8 @@ def predict(checkpoint, inputs, out_dir, height: int | None = None, width: int |
     sources = list_inputs(inputs)                                  # every input checked before any work
     networks.check_given_sides(height, width)                      # and the sizes given, before the checkpoint is read
     if intrinsics is not None: read_intrinsics(intrinsics, 64, 64)  # and their form (each input's own size comes later)
-    dev = resolve_device(device)
-    depth_net, pose_net, meta = load_models(checkpoint, dev)
-    H, W = height or meta['height'] or 192, width or meta['width'] or 640
-    networks.check_image_size(H, W)
+    model = Predictor(checkpoint, device, height, width, batch_size)  # the checkpoint, its size and range, as Python's
+    meta, H, W = model.meta, model.height, model.width
     out = Path(out_dir); out.mkdir(parents=True, exist_ok=True)
     rec = dict(checkpoint=str(checkpoint), source=meta['source'], network_size=[H, W], depth_range=[meta['min_depth'], meta['max_depth']],
                scale=scale, inputs=[])
@@ -90,8 +86,7 @@ def predict(checkpoint, inputs, out_dir, height: int | None = None, width: int |
     for s, (stem, prefix) in zip(sources, output_names(sources)):
         s = {**s, 'name': stem}                                    # every file of this input starts with its own stem
         seq = s['kind'] != 'image'
-        gen = predict_stream(depth_net, pose_net if seq else None, iter_frames(s), H, W, (meta['min_depth'], meta['max_depth']),
-                             batch_size, dev, scale)
+        gen = model.stream(iter_frames(s), poses=seq, scale=scale)
         entry, writer, n = dict(input=str(s['path']), kind=s['kind'], name=stem, frames=0, files=[]), None, 0
         while True:
             try: name, rgb, depth = next(gen)
@@ -116,7 +111,7 @@ def predict(checkpoint, inputs, out_dir, height: int | None = None, width: int |
             write_kitti_trajectory(out / f"{s['name']}_trajectory.txt", poses)
             trajectory_plot(poses, out / f"{s['name']}_trajectory.png", f"{s['name']}: camera path (network scale x {scale:g})")
             entry['files'] += [f"{s['name']}_trajectory.txt", f"{s['name']}_trajectory.png"]
-        elif seq and pose_net is None: entry['note'] = 'no pose network in the checkpoint: no trajectory'
+        elif seq and model.pose_net is None: entry['note'] = 'no pose network in the checkpoint: no trajectory'
         rec['inputs'].append(entry)
     bar.close()
     (out / 'predict.json').write_text(json.dumps(rec, indent=1))

@@ -85,10 +85,14 @@ class Predictor:
         return (f"Predictor({self.meta['path']!r}: {self.meta['source']}, {self.width}x{self.height}, "
                 f"{'with' if self.pose_net is not None else 'no'} pose network, {self.device})")
 
+    def stream(self, frames, poses: bool = True, scale: float = 1.):
+        """`predict_stream` over `(name, rgb)` `frames` with this checkpoint's networks, size and depth range (what
+        `depthpose-predict` writes to files): poses only with `poses` and a pose network."""
+        return predict_stream(self.depth_net, self.pose_net if poses else None, frames, self.height, self.width,
+                              (self.meta['min_depth'], self.meta['max_depth']), self.batch_size, self.device, scale)
+
     def _run(self, frames, poses: bool):
-        gen = predict_stream(self.depth_net, self.pose_net if poses else None, frames, self.height, self.width,
-                             (self.meta['min_depth'], self.meta['max_depth']), self.batch_size, self.device)
-        items, P = run_stream(gen)
+        items, P = run_stream(self.stream(frames, poses))
         return [d for _, _, d in items], P
 
     def depth(self, image) -> np.ndarray:
