@@ -104,7 +104,7 @@ def fetch_text(url, timeout=60, hint='') -> str:
     except (urllib.error.URLError, http.client.HTTPException, OSError) as e: raise unreachable(url, e, hint) from None
 
 def _progress(total, initial, name, enabled):
-    """helper: the progress bar of one transfer: tqdm in bytes (binary multiples), starting at `initial` (the .part it
+    """helper: the progress bar of one transfer: tqdm in bytes (decimal multiples, as `format_bytes`), starting at `initial` (the .part it
     resumes). On a terminal it redraws 10 times a second; elsewhere (a log file, CI) every 30 s, so that an hour's
     download adds 120 states to a log, not 36000."""
     tty = getattr(sys.stderr, 'isatty', lambda: False)()
