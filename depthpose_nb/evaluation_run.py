@@ -155,6 +155,15 @@ def own_sequences(depth_net, pose_net, data_path, sequences=None, height: int = 
                 trajectories={s: dict(pred=r[s]['pred_traj']) for s in seqs})
 
 # %% ../nbs/36_evaluation_run.ipynb #fae67b6f
+def _eigen_meta(split, gt_depths) -> dict:
+    "Helper: what results.json's meta records of an Eigen-split evaluation (network or file): the split and the GT file."
+    return dict(split=str(split), gt_depths=None if gt_depths is None else str(gt_depths))
+
+def _run_stamp(t0: float, **versions) -> dict:
+    "Helper: the end of an evaluation's meta: seconds since `t0`, the date, this package's version and `versions`."
+    return dict(seconds=time.time() - t0, date=datetime.datetime.now().isoformat(timespec='seconds'),
+                versions=dict(depthpose_nb=__version__, **versions))
+
 def _own_test(checkpoint, meta: dict, data_path, sequences, max_depth, intrinsics) -> tuple:
     """Helper: a run's own test, as its training evaluated it after every epoch: `(dataset, data_path, sequences, max_depth,
     frames, intrinsics)` from the checkpoint's configuration (the arguments given win); a clear error for a checkpoint
@@ -189,7 +198,7 @@ def _protocol(dataset: str, depth_net, pose_net, data_path, meta: dict, *, own: 
     depth_per_sequence, pose, make3d, photometric, as the dataset has them); adds the protocol's settings to `meta`."""
     res = {}
     if dataset == 'kitti':
-        meta.update(split=str(split), gt_depths=None if gt_depths is None else str(gt_depths))
+        meta.update(_eigen_meta(split, gt_depths))
         res['depth'] = _eigen_caps(depth_net, data_path, gt_depths, H, W, caps, post_process, split, 1e-3, batch_size, dev,
                                    None, dr, max_images, num_workers, progress, save_disps=save_pred)
     elif dataset == 'kitti_odom':
@@ -260,8 +269,7 @@ def run_evaluation(checkpoint, dataset: str | None = None, data_path=None, gt_de
                          frames=frames, H=H, W=W, dr=dr, post_process=post_process, align=align, plots=plots, split=split,
                          gt_depths=gt_depths, batch_size=batch_size, dev=dev, max_images=max_images,
                          num_workers=num_workers, progress=progress, intrinsics=intrinsics, save_pred=save_pred))
-    res['meta'].update(seconds=time.time() - t0, date=datetime.datetime.now().isoformat(timespec='seconds'),
-                       versions=dict(depthpose_nb=__version__, torch=torch.__version__))
+    res['meta'].update(_run_stamp(t0, torch=torch.__version__))
     if out_dir is not None:
         write_results(res, out_dir)                    # first: a failing figure must not lose the metrics
         if figures and dataset not in ('kitti_odom', 'folder'):
@@ -291,7 +299,7 @@ def score_predictions(pred, dataset: str, data_path, gt_depths=None, max_depth=N
     res = dict(meta=dict(pred=str(pred), pred_format=PRED_FORMATS[dataset], dataset=dataset, data_path=str(data_path)))
     if dataset == 'kitti':
         caps = _caps(dataset, max_depth)
-        res['meta'].update(split=str(split), gt_depths=None if gt_depths is None else str(gt_depths), max_depth=list(caps),
+        res['meta'].update(**_eigen_meta(split, gt_depths), max_depth=list(caps),
                            max_images=max_images)
         res['depth'] = eval_eigen_disparities(pred, data_path, gt_depths, caps, split, 1e-3, max_images, progress)
     else:
@@ -299,7 +307,6 @@ def score_predictions(pred, dataset: str, data_path, gt_depths=None, max_depth=N
         seqs = _sequence_names(root, sequences if sequences is not None or dataset == 'synthetic' else ('09', '10'))
         res['meta'].update(align=align, sequences=seqs)
         res['pose'] = eval_pose_files(pred, root, seqs, align, plot_dir=None if out_dir is None else Path(out_dir) / 'figures')
-    res['meta'].update(seconds=time.time() - t0, date=datetime.datetime.now().isoformat(timespec='seconds'),
-                       versions=dict(depthpose_nb=__version__, numpy=np.__version__))
+    res['meta'].update(_run_stamp(t0, numpy=np.__version__))
     if out_dir is not None: write_results(res, out_dir)
     return res
