@@ -93,8 +93,9 @@ def check_call(argv: list):
         inner = args[args.index('--no-python') + 1:]
         return check_call([Path(inner[0]).name, *inner[1:]])
     if tool == 'papermill':
-        assert (ROOT / args[0]).is_file(), f'papermill {args[0]}: no such notebook'
-        if Path(args[0]).name == 'train.ipynb': check_call(['depthpose-train', *train_params(args)])
+        nb = next(a for a in args if not a.startswith('-'))           # its options (--log-output) come before it
+        assert (ROOT / nb).is_file(), f'papermill {nb}: no such notebook'
+        if Path(nb).name == 'train.ipynb': check_call(['depthpose-train', *train_params(args)])
         return
     if tool == 'depthpose-train':
         from depthpose_nb import launch
