@@ -13,8 +13,9 @@ from . import networks
 
 # %% auto #0
 __all__ = ['ABLATIONS', 'DATASETS', 'POLICIES', 'SCHEDULES', 'PRECISIONS', 'LR_SCALINGS', 'COMPILE_BACKENDS', 'FLOAT_RANGES',
-           'SMOKE', 'OPTIONAL_FIELDS', 'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig', 'close_names',
-           'validate', 'smoke_config', 'data_root', 'policy_of', 'resolve_device', 'config_from_params', 'field_docs']
+           'SMOKE', 'OPTIONAL_FIELDS', 'PARAM_TYPES', 'LossWeights', 'Ablation', 'get_ablation', 'TrainConfig',
+           'close_names', 'validate', 'smoke_config', 'data_root', 'policy_of', 'resolve_device', 'config_from_params',
+           'notebook_params', 'field_docs']
 
 # %% ../nbs/10_config.ipynb #5308158f
 @dataclass(frozen=True)
@@ -81,12 +82,12 @@ class TrainConfig:
     lr: float = 1e-4                     # Adam's learning rate (the paper: 1e-4)
     lr_step_epochs: int = 10             # lr halved every 10 epochs (paper)
     lr_gamma: float = 0.5                # factor applied to lr every lr_step_epochs
-    device: str = 'auto'                 # 'auto' = CUDA when present, else CPU
+    device: str = 'auto'                 # 'auto': CUDA when present, else CPU; or 'cpu', 'cuda', 'cuda:N'
     seed: int = 0                        # seeds data order, augmentation, initialisation and sampling
     smoke: bool = False                  # True: the quick smoke run (a tiny benchmark, the settings of SMOKE; minutes on a CPU)
     out_dir: str = 'runs/default'        # run folder: config, metrics, checkpoints, logs
     num_workers: int = 0                 # DataLoader worker processes (0: load in the training process)
-    steps_per_epoch: int = 110           # 0 = a full pass over the training snippets (the paper's epochs)
+    steps_per_epoch: int = 110           # 0: a full pass over the training snippets (the paper's epochs)
     train_sequences: tuple = ()          # () = every training sequence the dataset has
     test_sequences: tuple = ('09', '10') # sequences of the in-loop test (synthetic, kitti_odom; folder: held out, no ground truth)
     frame_ids: tuple = (0, -1, 1)        # a snippet's frames as offsets: the target 0 first, then the sources
@@ -95,7 +96,7 @@ class TrainConfig:
     max_depth: float = 100.              # largest depth of the disparity-to-depth map (m)
     depth_layers: int = 18               # layers of the depth network's ResNet encoder: 18, 34, 50, 101 or 152
     pose_net: str = 'cnn'                # 'cnn' (paper) | 'resnet' (Monodepth2)
-    weights: str | None = None           # None | 'imagenet' | path to a torchvision ResNet state dict
+    weights: str | None = None           # None (random) | 'imagenet' | path to a torchvision ResNet state dict
     augment: bool = True                 # colour jitter and flips on the training snippets
     policy: str | None = None            # None = the ablation's policy
     alternate_schedule: str = 'step'     # 'step': alternate every step | 'k_steps' | 'epoch'
@@ -279,6 +280,16 @@ def config_from_params(params: dict) -> TrainConfig:
     Unknown names and bad values fail as in `validate`."""
     cfg = validate({k: None if k in OPTIONAL_FIELDS and v == '' else v for k, v in params.items()})
     return smoke_config(cfg) if cfg.smoke else cfg
+
+PARAM_TYPES = (type(None), bool, int, float, str, list, tuple, dict)   # what papermill's Python translator assigns
+
+def notebook_params(namespace: dict, hidden=()) -> dict:
+    """The parameters of a job notebook for `config_from_params`: the names of `namespace` (the notebook's `globals()`)
+    that its parameters cell and papermill's injected cell bound, name -> value: every name that is not private (`_x`),
+    not in `hidden` (the shell's own names: IPython's `user_ns_hidden`) and holds a `PARAM_TYPES` value other than None
+    (None: `TrainConfig`'s default). Helper; a name that is no field is kept, so that `validate` refuses it."""
+    return {k: v for k, v in namespace.items()
+            if not k.startswith('_') and k not in hidden and isinstance(v, PARAM_TYPES) and v is not None}
 
 # %% ../nbs/10_config.ipynb #c172ac19
 @functools.cache

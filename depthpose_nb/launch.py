@@ -14,7 +14,8 @@ from .monitor import EPOCH_LINE_KEYS
 from .training import launch, train
 
 # %% auto #0
-__all__ = ['METAVARS', 'SETTINGS_NOTE', 'parse_param', 'read_params_file', 'value_text', 'parser', 'parse_command', 'main']
+__all__ = ['METAVARS', 'SETTINGS_NOTE', 'PARAMETERS_NOTE', 'NOTEBOOK_TYPES', 'parse_param', 'read_params_file', 'value_text',
+           'parser', 'parse_command', 'main', 'parameters_cell']
 
 # %% ../nbs/39_launch.ipynb #009da5de
 def parse_param(value: str):
@@ -51,6 +52,9 @@ SETTINGS_NOTE = """Every field of depthpose_nb.config.TrainConfig, in its order:
 -p NAME VALUE, VALUE read as -p reads it ('' is None where None is allowed); a BOOL also as --NAME (True) or
 --no-NAME (False). After --config, the pairs apply in command-line order: the later value wins."""
 
+def _type_name(f: dataclasses.Field) -> str: return f.type if isinstance(f.type, str) else f.type.__name__
+def _default(f: dataclasses.Field): return f.default_factory() if f.default is dataclasses.MISSING else f.default
+
 def _wrapped(text: str, width: int = 76) -> str: return textwrap.fill(' '.join(text.split()), width, break_on_hyphens=False)
 
 def parser() -> argparse.ArgumentParser:
@@ -68,8 +72,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument('--max-steps', type=int, default=None, help=argparse.SUPPRESS)     # tests: stop after N steps
     group, docs = ap.add_argument_group('settings', _wrapped(SETTINGS_NOTE)), field_docs()
     for f in dataclasses.fields(TrainConfig):
-        typ = f.type if isinstance(f.type, str) else f.type.__name__
-        default = f.default_factory() if f.default is dataclasses.MISSING else f.default
+        typ, default = _type_name(f), _default(f)
         flag, kw = f.name.replace('_', '-'), dict(action=_Setting, dest='param', setting=f.name, metavar=METAVARS[typ])
         if typ == 'bool': kw.update(nargs='?', const='True')
         group.add_argument(f'--{flag}', help=f"{docs.get(f.name, '')} (default: {value_text(default)})".replace('%', '%%'), **kw)
@@ -124,3 +127,25 @@ def main(argv: list | None = None) -> int:
         print(f"done: {Path(cfg.out_dir) / 'metrics.json'}" +
               ''.join(f"  {label} {m[k]:.{d}f}" for k, label, d in EPOCH_LINE_KEYS if m.get(k) is not None))
     return 0
+
+# %% ../nbs/39_launch.ipynb #e6b899b7
+PARAMETERS_NOTE = """# The run's settings. papermill -p NAME VALUE sets any field of depthpose_nb.config.TrainConfig, named here or not;
+# depthpose-train --help lists them all. None: TrainConfig's default; '' is None where a field may be None; lists and
+# dicts: papermill -y 'train_sequences: ["00"]'. This cell is depthpose_nb.launch.parameters_cell(its names)."""
+NOTEBOOK_TYPES = {'str | None': 'str', 'tuple': 'list'}     # a field's type as papermill passes it
+
+def parameters_cell(names) -> str:
+    """Helper: the source of `nbs/train.ipynb`'s parameters cell for the `TrainConfig` fields `names`: `PARAMETERS_NOTE`,
+    then per name the line `NAME: TYPE = None  # description (None: TrainConfig's default, VALUE)`, with the type,
+    description and default that `--help` shows. An unknown name, or a description that papermill cannot read (one
+    with '='), is a ValueError."""
+    fields, docs = {f.name: f for f in dataclasses.fields(TrainConfig)}, field_docs()
+    unknown = [n for n in names if n not in fields]
+    if unknown: raise ValueError(f"not fields of TrainConfig: {', '.join(map(repr, unknown))}")
+    left = {n: f"{n}: {NOTEBOOK_TYPES.get(_type_name(fields[n]), _type_name(fields[n]))} = None" for n in names}
+    width, lines = max(map(len, left.values()), default=0), []
+    for n in names:
+        text = f"{docs.get(n, '')} (None: TrainConfig's default, {value_text(_default(fields[n]))})"
+        if '=' in text: raise ValueError(f"{n}'s description holds '=', which papermill --help-notebook cannot read: {text!r}")
+        lines.append(f"{left[n]:<{width}}  # {text}")
+    return '\n'.join([PARAMETERS_NOTE, *lines])
