@@ -295,7 +295,7 @@ def cost_markdown(bench, bench_path, run_rows: list) -> str:
     return '\n'.join(out)
 
 # %% ../nbs/20_report.ipynb #b56876a6
-TRAIN_NB_PARAMS = tuple(f.name for f in dataclasses.fields(config.TrainConfig))   # train.ipynb has one per field
+TRAIN_NB_PARAMS = tuple(f.name for f in dataclasses.fields(config.TrainConfig))   # each field is a -p parameter of train.ipynb
 NO_EFFECT = ('progress', 'resume', 'log_every')
 
 def notebook_config(params: dict) -> dict:
