@@ -16,15 +16,16 @@ from .study import row_config, updates_per_network, environment, STUDY_ROWS
 from .download import _sha256 as sha256_file
 
 # %% auto #0
-__all__ = ['RECORD_FORMAT', 'RESULTS', 'NOT_MEASURED', 'CURVE_KEYS', 'TERMS', 'LOSS_POINTS', 'LedgerError', 'record_digest',
-           'write_record', 'read_record', 'read_ledger', 'config_key', 'read_plan', 'cell_id', 'arm_cells',
-           'plan_cells', 'cell_config', 'fills', 'filled', 'missing_cells', 'pick', 'thin_losses', 'whole_test',
-           'record_from_run', 'record_path', 'run_cell', 'cell_timing', 'run_plan', 'takeoff_config', 'import_takeoff',
-           'import_takeoff_file', 'status_lines']
+__all__ = ['RECORD_FORMAT', 'RESULTS', 'BENCH_TABLES', 'NOT_MEASURED', 'CURVE_KEYS', 'TERMS', 'LOSS_POINTS', 'TAKEOFF_SOURCE',
+           'MOVED', 'LedgerError', 'record_digest', 'write_record', 'read_record', 'read_ledger', 'config_key',
+           'read_plan', 'cell_id', 'arm_cells', 'plan_cells', 'cell_config', 'fills', 'filled', 'missing_cells', 'pick',
+           'thin_losses', 'whole_test', 'record_from_run', 'record_path', 'run_cell', 'cell_timing', 'run_plan',
+           'source_file', 'takeoff_config', 'import_takeoff', 'import_takeoff_file', 'status_lines']
 
 # %% ../nbs/29_ledger.ipynb #6f07b693
 RECORD_FORMAT = 1
 RESULTS = 'results'                       # the ledger's folder, at the top of the repository
+BENCH_TABLES = f'{RESULTS}/benchmarks'    # the measured tables of benchmarks/'s commands (JSON and Markdown), beside it
 
 class LedgerError(ValueError):
     "A record or plan of the ledger that cannot be used (torn, edited, another format); the message names the file."
@@ -246,16 +247,23 @@ def run_plan(plan_path=f'{RESULTS}/plan.json', root=RESULTS, work='runs/ledger',
     return out
 
 # %% ../nbs/29_ledger.ipynb #903cde1f
+TAKEOFF_SOURCE = 'benchmarks/takeoff.json'   # the take-off file as the imported records name it (`imported.source`)
+MOVED = {TAKEOFF_SOURCE: f'{BENCH_TABLES}/takeoff.json'}    # a recorded source -> where that file lives now
+
+def source_file(source: str) -> Path:
+    "Helper: the file a record's `imported.source` names, where it lives now (relative to the repository root)."
+    return Path(MOVED.get(source, source))
+
 def takeoff_config(row: str, seed: int) -> dict:
     "Helper: the TrainConfig of a `benchmarks/short_runs.py` take-off run (its --epochs 5 --steps 110, --eval-frames 60)."
     return asdict(validate(dict(ablation=row, epochs=5, steps_per_epoch=110, eval_frames=60, seed=seed, device='auto',
                                 data_path='data/synthetic', out_dir=f'runs/takeoff/{row}__seed-{seed}', resume=False,
                                 ckpt_every_steps=0, progress=False)))
 
-def import_takeoff(takeoff: dict, fingerprints: dict, setting: str = 'main', study: str = '') -> list:
-    """Records of the runs of `takeoff` (benchmarks/takeoff.json's content) whose spec is a plain Table III row with a
-    seed ('ROW:seed=N'), at the fingerprint `fingerprints[commit]` of their commit; a run whose commit is missing from
-    `fingerprints` is left out (its numerics are unknown)."""
+def import_takeoff(takeoff: dict, fingerprints: dict, setting: str = 'main', study: str = '', source: str = TAKEOFF_SOURCE) -> list:
+    """Records of the runs of `takeoff` (results/benchmarks/takeoff.json's content) whose spec is a plain Table III row with
+    a seed ('ROW:seed=N'), at the fingerprint `fingerprints[commit]` of their commit; a run whose commit is missing from
+    `fingerprints` is left out (its numerics are unknown). `source`: the file's name in the records (`imported.source`)."""
     out = []
     for run in takeoff['runs']:
         name, _, rest = run['run'].partition(':')
@@ -270,15 +278,16 @@ def import_takeoff(takeoff: dict, fingerprints: dict, setting: str = 'main', stu
                               + [dict(step=run['steps'], **run['after'])],
                         final=dict(run['after']), final_full=None, losses=[], updates=None, steps=run['steps'],
                         train_seconds=None, init=None,
-                        imported=dict(source='benchmarks/takeoff.json', run=run['run'], commit=cmd['commit'],
+                        imported=dict(source=source, run=run['run'], commit=cmd['commit'],
                                       kept=sorted(run['after']), median_depth_m=run.get('median_depth_m'))))
     return out
 
 # %% ../nbs/29_ledger.ipynb #ce754dae
-def import_takeoff_file(root=RESULTS, source='benchmarks/takeoff.json', log=print) -> list:
-    "Write the records of `source`'s runs (see `import_takeoff`) into the ledger `root`, at fingerprints checked per commit."
+def import_takeoff_file(root=RESULTS, source=TAKEOFF_SOURCE, log=print) -> list:
+    """Write the records of `source`'s runs (see `import_takeoff`; the file read is `source_file(source)`) into the ledger
+    `root`, at fingerprints checked per commit."""
     plan = read_plan(Path(root) / 'plan.json')
-    takeoff = json.loads(Path(source).read_text())
+    takeoff = json.loads(source_file(source).read_text())
     fpf = Path(root) / 'imports' / 'takeoff_fingerprints.json'
     fps = json.loads(fpf.read_text())['commits'] if fpf.exists() else {}
     for c in dict.fromkeys(x['commit'] for x in takeoff['commands']):
@@ -286,7 +295,7 @@ def import_takeoff_file(root=RESULTS, source='benchmarks/takeoff.json', log=prin
     atomic_write(fpf, (json.dumps(dict(source=source, command='depthpose-study import-takeoff', commits=fps), indent=1) + '\n').encode())
     same = {c: f for c, f in fps.items() if f == plan['fingerprint']}
     log(f"{len(same)} of {len(fps)} commits compute the plan's numerics {plan['fingerprint']}")
-    recs = import_takeoff(takeoff, same, study=plan['name'])
+    recs = import_takeoff(takeoff, same, study=plan['name'], source=source)
     for r in recs: write_record(record_path(root, r), r)
     log(f"wrote {len(recs)} imported records under {Path(root) / 'records'}")
     return recs

@@ -373,7 +373,7 @@ def main(argv: list | None = None) -> int:
     r.add_argument('--arm'); r.add_argument('--max-runs', type=int); r.add_argument('--cell', nargs='*', default=None)
     r.add_argument('--work', default='runs/ledger', help='where the cells train (run folders, checkpoints: not committed)')
     sub.add_parser('report', help='render results/report from the ledger alone (trains nothing)')
-    sub.add_parser('import-takeoff', help="records of benchmarks/takeoff.json's runs whose commits compute the plan's numerics")
+    sub.add_parser('import-takeoff', help="records of results/benchmarks/takeoff.json's runs whose commits compute the plan's numerics")
     a = ap.parse_args(argv)
     if a.cmd == 'run' and a.max_runs is not None and a.max_runs < 1:       # 0 or less would have run every missing cell
         r.error(f"--max-runs must be >= 1 (omit it to run every missing cell), got {a.max_runs}")

@@ -1,7 +1,6 @@
 """The committed ledger (results/): every record readable and sealed, the committed report what the ledger renders now,
 the README's status line the report's primary number."""
-import json, re
-import pytest
+import json
 from depthpose_nb import ledger, numerics, study_report
 
 ROOT = ledger.Path(ledger.__file__).resolve().parents[1]
@@ -15,6 +14,19 @@ def test_every_record_reads_and_fills_a_cell_of_the_plan():
     assert all(ledger.cell_id(r['cell']) in ids for r in recs), 'a record of a cell the plan does not have'
     fps = json.loads((RESULTS / 'imports' / 'takeoff_fingerprints.json').read_text())['commits']
     assert all(fps[r['imported']['commit']] == r['fingerprint'] == plan['fingerprint'] for r in recs if r.get('imported'))
+
+
+def test_imported_records_are_the_takeoff_file_where_it_lives():
+    """The sealed imported records name their source as they were sealed (`benchmarks/takeoff.json`); `ledger.source_file`
+    finds that file in results/benchmarks/, and importing it again gives the same records, digest for digest."""
+    plan, recs = ledger.read_plan(RESULTS / 'plan.json'), [r for r in ledger.read_ledger(RESULTS) if r.get('imported')]
+    assert recs and {r['imported']['source'] for r in recs} == {ledger.TAKEOFF_SOURCE}
+    takeoff = json.loads((ROOT / ledger.source_file(ledger.TAKEOFF_SOURCE)).read_text())
+    fps = json.loads((RESULTS / 'imports' / 'takeoff_fingerprints.json').read_text())
+    assert fps['source'] == ledger.TAKEOFF_SOURCE
+    again = ledger.import_takeoff(takeoff, {c: f for c, f in fps['commits'].items() if f == plan['fingerprint']}, study=plan['name'])
+    digests = {ledger.cell_id(r['cell']): ledger.record_digest(json.loads(json.dumps(r, default=str))) for r in again}
+    assert digests == {ledger.cell_id(r['cell']): r['digest'] for r in recs}
 
 
 def test_committed_report_is_what_the_ledger_renders(tmp_path):
