@@ -88,7 +88,7 @@ def markdown_table(rows: list) -> str:
     return '\n'.join(['| ' + ' | '.join(rows[0]) + ' |', '|' + '---|' * len(rows[0])] + ['| ' + ' | '.join(r) + ' |' for r in rows[1:]])
 
 def per_round_text(r: dict | None) -> str:
-    "Helper: a ratio paired by round (`benchmarks/step_time.py`'s `ratio_per_round`: mean, half, n) as 'mean ± half (n rounds)', or '-'."
+    "Helper: a ratio paired by round (`measure.ratio_per_round`: mean, half, n) as 'mean ± half (n rounds)', or '-'."
     if not r or r.get('mean') is None: return '-'
     return f"{_pm(r)} ({r['n']} round{'s' if r['n'] != 1 else ''})"
 
