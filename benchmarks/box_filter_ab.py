@@ -1,22 +1,19 @@
 """Side by side in one process: a training step with SSIM's 3x3 box filter as `avg_pool2d` (before) and as a depthwise
 `conv2d` with weights 1/9 (`photometric._box3`, now), on the same networks and batches, the two taking turns in rounds.
 
-    .venv/bin/python benchmarks/box_filter_ab.py --height 96 --width 320 --rounds 5 --out benchmarks/box_filter_ab_320.json
+    .venv/bin/python benchmarks/box_filter_ab.py --height 96 --width 320 --rounds 5 --out results/benchmarks/box_filter_ab_320.json
 
 Per preset and kind of step (an alternating preset: depth and pose steps), the median step time of each filter and
 their ratio (conv / pool), the ratio also paired by round (mean and 95 % interval over the rounds). Writes --out (JSON)
 and a Markdown table beside it.
 """
-import argparse, json, statistics, sys
+import argparse, json, statistics
 from pathlib import Path
 import torch
 import torch.nn.functional as F
 
 from depthpose_nb import photometric, training, study
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import step_account
-from short_runs import this_command, command_markdown
+from depthpose_nb.measure import Preset, batches, this_command, command_markdown
 
 
 def box_pool(x):
@@ -34,10 +31,10 @@ def main(argv=None):
     cfg0 = training.validate(dict(height=a.height, width=a.width, batch_size=4, data_path=a.data_path, device='cpu',
                                   progress=False, tensorboard=False))
     training.prepare_data(cfg0)
-    data = step_account.batches(cfg0, 8)
+    data = batches(cfg0, 8)
     conv = photometric._box3
     filters = dict(pool=box_pool, conv=conv)
-    presets = [step_account.Preset(n, {}, cfg0, data) for n in a.presets]
+    presets = [Preset(n, {}, cfg0, data) for n in a.presets]
     for p in presets:
         for k in p.kinds(): p.step(k); p.step(k)
     times = {(p.name, k, f): [[] for _ in range(a.rounds)] for p in presets for k in p.kinds() for f in filters}

@@ -1,6 +1,6 @@
 """Training speed of 1 process with batch G against N processes with batch G/N each (the same global batch), side by side.
 
-    .venv/bin/python benchmarks/ddp_speed.py --nproc 2 --global-batch 4 --steps 12 --presets baseline full --out benchmarks/ddp_speed.json
+    .venv/bin/python benchmarks/ddp_speed.py --nproc 2 --global-batch 4 --steps 12 --presets baseline full --out results/benchmarks/ddp_speed.json
 
 Each run is `training.train` on sequence 00 of the embedded benchmark at the main job's size (320x96), fresh networks,
 the preset's objective from the first step, for --warmup + --steps global steps: one process (batch G, all CPU threads)
@@ -10,14 +10,12 @@ is their mean) and the ratio N processes / 1 process; --out (JSON) and a Markdow
 and the commit. On a 2-core CPU both use the same cores, so the ratio measures DDP's overhead (collectives, global
 BatchNorm), not a speed-up; on GPUs each process has its own device.
 """
-import argparse, json, platform, statistics, sys, tempfile
+import argparse, json, platform, statistics, tempfile
 from pathlib import Path
 import torch
 
 from depthpose_nb import training
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from short_runs import this_command, command_markdown
+from depthpose_nb.measure import this_command, command_markdown
 
 
 def run(preset: str, nproc: int, global_batch: int, steps: int, warmup: int, data_path: str, height: int, width: int) -> dict:

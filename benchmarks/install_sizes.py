@@ -5,9 +5,9 @@ venv's size read after each step (`du`), and the distributions each step added (
 fresh venv holding that set and the ones above it (pip keeps what is installed and adds what the set lacks). Writes
 --out (markdown) and its .json beside it, then removes the venv (--keep keeps it).
 
-    python3 benchmarks/install_sizes.py --out benchmarks/install_sizes.md      (make install-sizes)
+    python3 benchmarks/install_sizes.py --out results/benchmarks/install_sizes.md      (make install-sizes)
 """
-import argparse, json, os, platform, shutil, subprocess, sys, tempfile
+import argparse, json, platform, shutil, subprocess, sys, tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -87,7 +87,7 @@ def to_markdown(res: dict, command: str, commit: str) -> str:
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument('--out', type=Path, default=ROOT / 'benchmarks' / 'install_sizes.md')
+    p.add_argument('--out', type=Path, default=ROOT / 'results' / 'benchmarks' / 'install_sizes.md')   # ledger.BENCH_TABLES (standard library only here)
     p.add_argument('--root', type=Path, default=None, help='where the venv is made (default: a new temporary folder)')
     p.add_argument('--torch', default='torch==2.13.0', help="torch's requirement, as the Makefile's TORCH")
     p.add_argument('--keep', action='store_true', help='keep the venv')

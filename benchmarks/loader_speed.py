@@ -2,7 +2,7 @@
 layout and the full 1242x375 size of its images) and the embedded synthetic benchmark, resized to --width x --height with
 the training augmentation (colour jitter, flip), against what a GPU step needs.
 
-    .venv/bin/python benchmarks/loader_speed.py --width 640 --height 192 --workers 0 1 2 --samples 96 --out benchmarks/loader_speed.json
+    .venv/bin/python benchmarks/loader_speed.py --width 640 --height 192 --workers 0 1 2 --samples 96 --out results/benchmarks/loader_speed.json
 
 The KITTI drive is written by `fixtures.write_raw_drive` (the layout `kitti.KittiRawSnippets` reads) with photographic
 content, so that PNG and JPEG decoding costs what real frames cost: each frame is a 1242x375 crop, moving 6 pixels per
@@ -13,7 +13,7 @@ needs: monodepth2's published schedule (20 epochs of the 39,810 Eigen-Zhou snipp
 is 39,810 * 20 / 43,200 s ~ 18 samples/s; a current GPU runs the same step several times faster (--gpu-samples-per-s, the
 need to compare with; its default 150 is ~8x that schedule), shared by the cores of a GPU machine (--cores, 16).
 """
-import argparse, json, statistics, sys, tempfile, time
+import argparse, json, tempfile
 from pathlib import Path
 import numpy as np
 import torch
@@ -21,9 +21,7 @@ import skimage.data
 
 from depthpose_nb import fixtures, kitti, training
 from depthpose_nb.data import OdometrySnippets
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from short_runs import this_command, command_markdown
+from depthpose_nb.measure import this_command, rate, loader_markdown
 
 
 def mosaic(h=375, w=1242 + 6 * 40) -> np.ndarray:
@@ -44,16 +42,6 @@ def kitti_drive(root: Path, ext: str, n_frames: int) -> list:
     fixtures.write_raw_drive(root, n_frames=n_frames, width=1242, height=375, img_ext=ext,
                              image_fn=lambda i, c: np.ascontiguousarray(m[:, 6 * i + (3 if c == 3 else 0):][:, :1242]))
     return [('2011_09_26/2011_09_26_drive_0001_sync', i, 'l') for i in range(1, n_frames - 1)]
-
-
-def rate(ds, workers: int, samples: int, batch: int = 4) -> float:
-    "Samples per second through a DataLoader (after one untimed batch: the workers' start)."
-    idx = [i % len(ds) for i in range(samples + batch)]
-    loader = torch.utils.data.DataLoader(torch.utils.data.Subset(ds, idx), batch_size=batch, num_workers=workers)
-    it = iter(loader); next(it)
-    t = time.perf_counter(); n = 0
-    for b in it: n += b['images'].shape[0]
-    return n / (time.perf_counter() - t)
 
 
 def main(argv=None):
@@ -84,21 +72,8 @@ def main(argv=None):
     need = a.gpu_samples_per_s / a.cores
     res = dict(settings=vars(a), command=this_command('benchmarks/loader_speed.py'), rows=rows, need_per_core=need)
     out = Path(a.out); out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(res, indent=1) + '\n'); out.with_suffix('.md').write_text(markdown(res))
+    out.write_text(json.dumps(res, indent=1) + '\n'); out.with_suffix('.md').write_text(loader_markdown(res))
     print(f"wrote {out} and {out.with_suffix('.md')}")
-
-
-def markdown(res: dict) -> str:
-    s = res['settings']
-    lines = [f"Written by {command_markdown(res['command'])}. Samples (3-frame snippets, resized to {s['width']}x{s['height']}, "
-             f"augmented) per second through a DataLoader of batch 4; per worker = samples/s / max(workers, 1). Need: "
-             f"{s['gpu_samples_per_s']:.0f} samples/s for a GPU at the paper's batch over {s['cores']} cores = "
-             f"**{res['need_per_core']:.1f} samples/s per core**.", '',
-             '| loader | workers | samples/s | per worker | meets the need per core |', '|---|---|---|---|---|']
-    for r in res['rows']:
-        lines.append(f"| {r['loader']} | {r['workers']} | {r['samples_per_s']:.1f} | {r['per_worker']:.1f} | "
-                     f"{'yes' if r['per_worker'] >= res['need_per_core'] else 'no'} |")
-    return '\n'.join(lines) + '\n'
 
 
 if __name__ == '__main__':

@@ -21,90 +21,13 @@ step, so their `median_s` is the mean of the median depth step and the median po
 --round-steps each round counts one of each per pair; both medians are recorded too). Numbers depend on the machine: the
 JSON records it.
 """
-import argparse, json, math, platform, statistics, sys, tempfile, time
+import argparse, json, platform
 from pathlib import Path
 import torch
 
-from depthpose_nb import training, icp, epipolar, geometry, study
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from short_runs import parse_run, this_command, command_markdown     # 'NAME' or 'NAME:field=value,...'; the command line
-
-
-def timed(fn, n):
-    ts = []
-    for _ in range(n):
-        t = time.perf_counter(); fn(); ts.append(time.perf_counter() - t)
-    return statistics.median(ts), ts
-
-
-def rounds_and_call_steps(steps: int, round_steps: int, warmup: int, sequential: bool = False) -> tuple:
-    "(rounds, steps per call) for `steps` counted steps per preset, `round_steps` of them per round, `warmup` more per call."
-    return (1, warmup + steps) if sequential else (math.ceil(steps / round_steps), warmup + round_steps)
-
-
-def round_order(names: list, rounds: int) -> list:
-    "The presets' order in each round: as listed in even rounds, reversed in odd ones (A B, B A, A B, ...)."
-    return [list(names) if r % 2 == 0 else list(names)[::-1] for r in range(rounds)]
-
-
-def timing_configs(cfg0, specs: dict, root, steps: int) -> dict:
-    """{name: TrainConfig} of each preset of `specs` ({name: (preset, overrides)}) as a timed run in `root/runI`: resumable,
-    `steps` steps in its first epoch, every step logged, no test, no warm-up, no periodic checkpoint, no TensorBoard."""
-    return {name: training.validate({**training.asdict(cfg0), 'ablation': preset, 'out_dir': f'{root}/run{i}', 'resume': True,
-                                     'epochs': 2, 'steps_per_epoch': steps, 'log_every': 1, 'eval_untrained': False,
-                                     'ckpt_every_steps': 0, 'warmup_steps': 0, 'automask_warmup_steps': 0, 'tensorboard': False,
-                                     **over})
-            for i, (name, (preset, over)) in enumerate(specs.items())}
-
-
-def interleaved_logs(cfg0, specs: dict, rounds: int, per_call: int, train=training.train) -> tuple:
-    """Run every preset of `specs` ({name: (preset, TrainConfig overrides)}, from `parse_run`) as its own run of `train`,
-    in `rounds` rounds of one call each of `per_call` steps (`max_steps`), resuming the run, in `round_order`.
-    The eager presets' rounds come first, then the compiled presets' (TrainConfig.compile not 'off') take turns the same
-    way: no eager step runs after compiled code in the process.
-    Returns ({name: the run's log.jsonl records, one per step}, {name: its TrainConfig}, [(round, name) of each call])."""
-    with tempfile.TemporaryDirectory(prefix='step_time_') as root:
-        cfgs = timing_configs(cfg0, specs, root, rounds * per_call)
-        calls = []
-        for group in ([n for n in specs if cfgs[n].compile == 'off'], [n for n in specs if cfgs[n].compile != 'off']):
-            for r, order in enumerate(round_order(group, rounds)):
-                for name in order:
-                    print(f"round {r + 1}/{rounds}: {name}", flush=True)
-                    train(cfgs[name], max_steps=per_call); calls.append((r, name))
-        logs = {name: [json.loads(l) for l in (Path(c.out_dir) / 'log.jsonl').read_text().splitlines()]
-                for name, c in cfgs.items()}
-    return logs, cfgs, calls
-
-
-def rounds_of(log: list, per_call: int, warmup: int) -> list:
-    """The records of `log` (one per step, in order, `per_call` steps per call: one call per round) that count, per round:
-    each call's steps after its first `warmup`."""
-    return [log[i + warmup:i + per_call] for i in range(0, len(log), per_call)]
-
-
-def measured(log: list, per_call: int, warmup: int) -> list:
-    "The records of `log` that count (`rounds_of`), in one list."
-    return [r for recs in rounds_of(log, per_call, warmup) for r in recs]
-
-
-def ratio_per_round(times: list, base_times: list) -> dict:
-    """A preset's step time over baseline's in each round (`times[r] / base_times[r]`, both `summarise`d per round), and
-    the mean and 95 % half-width (Student's t) of these ratios: a change of the machine's speed between rounds weighs on
-    both sides of each ratio, so the interval shows what is left, the noise within a round."""
-    ratios = [t / b for t, b in zip(times, base_times, strict=True)]
-    return dict(ratios=ratios, **study.mean_ci(ratios))
-
-
-def summarise(records: list, cfg) -> dict:
-    """`median_s` of the records' `seconds` and the times; an alternating preset (`cfg`'s policy): the median of its depth
-    steps and of its pose steps, and `median_s` their mean."""
-    ts, kinds = [r['seconds'] for r in records], [r['trained'] for r in records]
-    rec = dict(median_s=statistics.median(ts), times_s=ts)
-    if training.policy_of(cfg) == 'alternate':
-        by = {k: statistics.median([t for t, kk in zip(ts, kinds) if kk == k]) for k in ('depth', 'pose') if k in kinds}
-        rec.update({f'median_{k}_step_s': v for k, v in by.items()}, median_s=statistics.mean(by.values()))
-    return rec
+from depthpose_nb import training, icp, epipolar, geometry
+from depthpose_nb.measure import (parse_run, this_command, command_markdown, timed, rounds_and_call_steps, interleaved_logs,
+                                  rounds_of, measured, ratio_per_round, summarise, step_time_markdown)
 
 
 def main(argv=None):
@@ -170,28 +93,8 @@ def main(argv=None):
         res['eq13_9x9_one_pair_s'], _ = timed(lambda: epipolar.subspace_loss(E1, lam=c.sub_lambda), 20)
     print(json.dumps({k: v for k, v in res.items() if k != 'presets'}, indent=1, default=str))
     out = Path(a.out); out.parent.mkdir(parents=True, exist_ok=True); out.write_text(json.dumps(res, indent=1, default=str))
-    out.with_suffix('.md').write_text(markdown(res, command_markdown(this_command('benchmarks/step_time.py'))))
+    out.with_suffix('.md').write_text(step_time_markdown(res, command_markdown(this_command('benchmarks/step_time.py'))))
     print(f"wrote {out} and {out.with_suffix('.md')}")
-
-
-def markdown(res: dict, command: str) -> str:
-    "The table of a result: each preset's median step time (s) and its ratio to baseline, with the machine and the command."
-    m, compiled = res['machine'], res.get('compiled_presets')
-    order = ("one preset after the other" if res.get('settings', {}).get('sequential') else
-             "the presets taking turns in rounds (A B, B A, ...)" +
-             (", the compiled ones (" + ', '.join(f'`{n}`' for n in compiled) + ") after all eager steps" if compiled else ''))
-    lines = [f"Written by {command} ({m['device']}, torch {m['torch']}, {m['threads']} threads, {m['processor'] or m['platform']}). "
-             f"Median seconds per train_step, {order}; an alternating preset: the mean of its median depth and pose step. "
-             "x baseline: the ratio of the medians; per round: the mean of each round's ratio (the preset's median step in "
-             "the round over baseline's in the same round) ± its 95 % half-width over the rounds (Student's t)" +
-             ("; not for the compiled presets, whose rounds run after baseline's." if compiled else '.'), '',
-             '| preset | s/step | depth step | pose step | x baseline | x baseline per round |', '|---|---|---|---|---|---|']
-    f = lambda v: f'{v:.3f}' if isinstance(v, (int, float)) else '-'
-    for name, r in res['presets'].items():
-        lines.append(f"| `{name}` | {f(r['median_s'])} | {f(r.get('median_depth_step_s'))} | {f(r.get('median_pose_step_s'))} | "
-                     f"{f(r.get('relative_to_baseline'))} | {study.per_round_text(r.get('ratio_per_round'))} |")
-    lines += ['', f"ICP per step {f(res.get('icp_per_step_s'))} s; Eq. (13) per step {f(res.get('eq13_per_step_s'))} s."]
-    return '\n'.join(lines) + '\n'
 
 
 if __name__ == '__main__':

@@ -1,7 +1,8 @@
 """benchmarks/gpu_check.sh: its offline wheel list pins what settings.ini pins, a bad WHEELS folder stops it at once, and
 a spent DEADLINE_S skips the parts but still writes the JSON."""
-import configparser, importlib.util, json, os, re, shutil, subprocess
+import configparser, json, os, re, shutil, subprocess, sys
 from pathlib import Path
+from depthpose_nb.ledger import BENCH_TABLES
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / 'benchmarks' / 'gpu_check.sh'
@@ -60,10 +61,13 @@ def test_a_spent_deadline_skips_every_part_and_still_writes_the_json(tmp_path):
         assert (rec['ok'], rec['rc']) == (False, -1) and rec['log_tail'].startswith('skipped: DEADLINE_S=1'), (name, rec)
     assert 'wrote' in r.stdout.splitlines()[-1]
 
-def load_summary():
-    spec = importlib.util.spec_from_file_location('gpu_check_summary', ROOT / 'benchmarks' / 'gpu_check_summary.py')
-    m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m)
-    return m
+def summarise(out, command, commit) -> dict:
+    "benchmarks/gpu_check_summary.py (the check's last step) on the folder `out`: the JSON it wrote there."
+    r = subprocess.run([sys.executable, str(ROOT / 'benchmarks' / 'gpu_check_summary.py'), str(out), '--command', command,
+                        '--commit', commit], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.rstrip().endswith(f"wrote {out / 'gpu_check.json'} and {out / 'gpu_check.md'}"), r.stdout
+    return json.loads((out / 'gpu_check.json').read_text())
 
 def test_summary_of_a_check(tmp_path):
     out = tmp_path
@@ -71,14 +75,14 @@ def test_summary_of_a_check(tmp_path):
     def part(name, rc, seconds, log=''):
         (out / f'{name}.status.json').write_text(json.dumps(dict(rc=rc, seconds=seconds))); (out / f'{name}.log').write_text(log)
     part('render', -1, 0, 'skipped: DEADLINE_S=60 s reached')
-    part('step_time_fp32', 0, 40); shutil.copy(ROOT / 'benchmarks' / 'step_time.json', out / 'step_time_fp32.json')
+    part('step_time_fp32', 0, 40); shutil.copy(ROOT / BENCH_TABLES / 'step_time.json', out / 'step_time_fp32.json')
     part('step_time_compile', 124, 240, 'x' * 2000 + 'compiling')
     part('smoke_train', 0, 45); (out / 'smoke_run').mkdir()
     (out / 'smoke_run' / 'metrics.json').write_text(json.dumps({'final': {'mean': {'abs_rel': 0.25, 'a1': 0.6, 'ate5_mean': 0.0123}}}))
     (out / 'smoke_run' / 'config.json').write_text(json.dumps({'processes': {'world_size': 1}}))
-    res = load_summary().summarise(out, 'bash benchmarks/gpu_check.sh X', commit='abc1234')
+    res = summarise(out, 'bash benchmarks/gpu_check.sh X', commit='abc1234')
     # the ratio and its per-round interval as step_time.py's own table shows them for the same JSON
-    row = next(l for l in (ROOT / 'benchmarks' / 'step_time.md').read_text().splitlines() if l.startswith('| `full` |'))
+    row = next(l for l in (ROOT / BENCH_TABLES / 'step_time.md').read_text().splitlines() if l.startswith('| `full` |'))
     ratio, per_round = row.split('|')[5].strip(), re.match(r'\s*(\S+ ± \S+) \((\d+) rounds\)', row.split('|')[6])
     assert f"{res['parts']['step_time_fp32']['full_over_baseline']:.3f}" == ratio
     tail = res['parts']['step_time_compile']['log_tail']

@@ -1,28 +1,20 @@
-"""benchmarks/step_account.py's roofline (the bytes an op moves at least, the table) and benchmarks/monodepth2_step.py's
-inputs (our batch in monodepth2's keys, K per scale) and its error for a folder that is not a monodepth2 checkout."""
-import importlib.util
-from pathlib import Path
+"""The library of benchmarks/step_account.py and benchmarks/monodepth2_step.py (`depthpose_nb.measure`): the roofline (the
+bytes an op moves at least, the table), monodepth2's inputs (our batch in monodepth2's keys, K per scale) and the error
+for a folder that is not a monodepth2 checkout."""
 import pytest, torch
-
-ROOT = Path(__file__).resolve().parents[1]
-
-def load(name):
-    spec = importlib.util.spec_from_file_location(name, ROOT / 'benchmarks' / f'{name}.py')
-    m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m); return m
-
-step_account, monodepth2_step = load('step_account'), load('monodepth2_step')
+from depthpose_nb import measure
 
 
 def test_op_bytes_counts_inputs_and_the_largest_as_output():
-    ob = step_account.op_bytes
+    ob = measure.op_bytes
     assert ob('aten::add', [[2, 3], [2, 3], []]) == 4 * (6 + 6 + 6)          # a, b read; c written; the scalar alpha moves nothing
     assert ob('aten::mul', [[4, 1], [1, 5]]) == 4 * (4 + 5 + 5)               # a lower bound: the broadcast output (20) is larger
     assert ob('aten::cat', [[[2, 3], [4, 3]], []]) == 4 * (6 + 12 + 12)        # a list of tensors counts each
     for view in ('aten::view', 'aten::expand', 'aten::permute', 'aten::empty', 'aten::contiguous', 'aten::to'):
         assert ob(view, [[100, 100]]) == 0, view
     assert ob('aten::copy_', [[100, 100], [100, 100], []]) == 4 * 30000
-    assert step_account.family('aten::convolution_backward') == 'convolution'
-    assert step_account.family('aten::copy_') == 'copies and layout'
+    assert measure.family('aten::convolution_backward') == 'convolution'
+    assert measure.family('aten::copy_') == 'copies and layout'
 
 
 def test_roofline_table():
@@ -31,19 +23,19 @@ def test_roofline_table():
                          'elementwise': dict(seconds=0.39, gflop=0., gbytes=3.9, gflop_per_s=0., gbytes_per_s=10.),
                          'other': dict(seconds=0.01, gflop=0., gbytes=0., gflop_per_s=0., gbytes_per_s=0.)})
     res = dict(peak_gflop_per_s=100., bandwidth_gbytes_per_s={'4.0': 40., '64.0': 20.}, rows=[row])
-    md = '\n'.join(step_account.roofline_markdown(res))
+    md = '\n'.join(measure.roofline_markdown(res))
     assert '40.0 GB/s at 4 MiB, 20.0 GB/s at 64 MiB' in md
     assert '| baseline | joint | convolution | 60 % | 0.600 | 30.0 | 50.0 | 50 % | 1.00 | 1.7 | 4 % | 8 % |' in md
     assert '| baseline | joint | elementwise | 39 % | 0.390 | 0.0 | 0.0 | 0 % | 3.90 | 10.0 | 25 % | 50 % |' in md
     assert '| other |' not in md                                             # under 2 % of the step
-    assert step_account.roofline_markdown(dict(rows=[])) == []
+    assert measure.roofline_markdown(dict(rows=[])) == []
 
 
 def test_monodepth2_inputs():
     B, H, W = 2, 8, 16
     imgs = torch.rand(B, 3, 3, H, W)
     K = torch.tensor([[10., 0, 8], [0, 12., 4], [0, 0, 1]]).expand(B, 3, 3)
-    out = monodepth2_step.monodepth2_inputs(dict(images=imgs, images_aug=1 - imgs, K=K))
+    out = measure.monodepth2_inputs(dict(images=imgs, images_aug=1 - imgs, K=K))
     for j, i in enumerate((0, -1, 1)):
         assert torch.equal(out['color', i, 0], imgs[:, j]) and torch.equal(out['color_aug', i, 0], 1 - imgs[:, j])
         # scale 2: the mean of each 4x4 block
@@ -56,4 +48,4 @@ def test_monodepth2_inputs():
 
 def test_monodepth2_folder_must_be_a_checkout(tmp_path):
     with pytest.raises(SystemExit, match='no trainer.py there; give a checkout of https://github.com/nianticlabs/monodepth2'):
-        monodepth2_step.import_monodepth2(tmp_path, None)
+        measure.import_monodepth2(tmp_path, None)
