@@ -11,7 +11,7 @@
 #                  worker per core (pytest-xdist; two 2-thread workers on 2 cores would contend for them); `make setup`
 #                  installs its set, `dev` (everything: stamp .venv/.installed-dev); DOCS_OUT=DIR (CI: _docs): the same
 #                  run also renders each notebook it executed into DIR and the site's index page, a page that fails fails
-#   make install-sizes - the installed size of each dependency set, measured in fresh venvs (benchmarks/install_sizes.md)
+#   make install-sizes - the installed size of each dependency set, measured in fresh venvs (results/benchmarks/install_sizes.md)
 #   make floor-check   - the notebooks on the torch and kornia floors (.ci/torch_floor; downloads a CUDA torch, ~3 GB)
 VENV ?= .venv
 ABLATION ?= full
@@ -75,7 +75,7 @@ test: setup
 	OMP_NUM_THREADS=1 $(if $(DOCS_OUT),DOCS_OUT=$(DOCS_OUT)) $(VENV)/bin/pytest tests -q -rA --durations=0 -n auto --dist worksteal
 
 install-sizes:
-	python3 benchmarks/install_sizes.py --out benchmarks/install_sizes.md
+	python3 benchmarks/install_sizes.py --out results/benchmarks/install_sizes.md
 
 floor-check:
 	bash .ci/torch_floor

@@ -2,6 +2,7 @@
 (1)-(16); the measured tables CONTRIBUTING.md cites name the commands that wrote them; prose lists what the code does."""
 import importlib, re
 from pathlib import Path
+from depthpose_nb.ledger import BENCH_TABLES
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -45,16 +46,20 @@ def test_index_lists_every_notebook():
         if re.match(r'\d\d_', nb): assert (ROOT / 'depthpose_nb' / f'{mod}.py').exists(), f'{nb}: no module {mod}'
 
 def test_results_table_commands_wrote_their_files():
-    """Each row of CONTRIBUTING.md's table of measured files that gives a command for a `benchmarks/` file gives one that
-    the file itself names (its "Written by" line, or the list of commands at its top): it cites what measured the table."""
-    rows = [l for l in (ROOT / 'CONTRIBUTING.md').read_text().splitlines() if re.match(r'^\| `benchmarks/\w+\.md`', l)]
-    assert len(rows) >= 5, 'CONTRIBUTING.md has no table of benchmarks/ files'
+    """Each row of CONTRIBUTING.md's table of measured files that gives a command for a `results/benchmarks/` file gives one
+    that the file itself names (its "Written by" line, or the list of commands at its top): it cites what measured the
+    table. A file's command may write `--out benchmarks/NAME`, the tables' folder when they were measured: the same command
+    with `--out results/benchmarks/NAME` is the one the table gives."""
+    rows = [l for l in (ROOT / 'CONTRIBUTING.md').read_text().splitlines() if re.match(rf'^\| `{BENCH_TABLES}/\w+\.md`', l)]
+    assert len(rows) >= 5, f'CONTRIBUTING.md has no table of {BENCH_TABLES}/ files'
+    assert not re.search(r'^\| `benchmarks/\w+\.md`', (ROOT / 'CONTRIBUTING.md').read_text(), flags=re.M), 'a table in benchmarks/'
     wrong = []
     for row in rows:
-        name = re.match(r'^\| `(benchmarks/\w+\.md)`', row).group(1)
+        name = re.match(rf'^\| `({BENCH_TABLES}/\w+\.md)`', row).group(1)
         command = re.search(r'`(\.venv/bin/python benchmarks/[^`]+)`', row.split('|')[3])
         if command is None: continue                   # "in the file"
-        named = re.findall(r'`(\.venv/bin/python benchmarks/[^`]+)`', (ROOT / name).read_text())
+        named = [c.replace('--out benchmarks/', f'--out {BENCH_TABLES}/')
+                 for c in re.findall(r'`(\.venv/bin/python benchmarks/[^`]+)`', (ROOT / name).read_text())]
         if command.group(1) not in named: wrong.append(f'{name}: {command.group(1)}')
     assert not wrong, f'CONTRIBUTING.md cites commands that its files do not name (run them, or cite the file\'s command): {wrong}'
 

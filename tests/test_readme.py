@@ -1,9 +1,11 @@
 """The README as a new reader meets it: short, every command in it a command that exists and parses, its Python
 snippet runs, and its numbers are those of the files it cites (the study's status line: tests/test_results.py)."""
-import importlib.util, json, os, re, shlex, shutil, subprocess, sys
+import json, os, re, shlex, shutil, subprocess, sys
 from pathlib import Path
 import numpy as np
 import pytest
+from depthpose_nb.command_times import readme_table
+from depthpose_nb.ledger import BENCH_TABLES
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / 'README.md').read_text()
@@ -12,12 +14,6 @@ README = (ROOT / 'README.md').read_text()
 def blocks(lang: str) -> list:
     "The README's fenced code blocks in `lang`."
     return re.findall(rf'^```{lang}\n(.*?)^```', README, flags=re.M | re.S)
-
-
-def load_script(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / 'benchmarks' / f'{name}.py')
-    mod = importlib.util.module_from_spec(spec); spec.loader.exec_module(mod)
-    return mod
 
 
 def test_readme_is_short():
@@ -158,24 +154,26 @@ def test_readme_python_snippet_runs(tmp_path, monkeypatch):
 
 # ---- numbers --------------------------------------------------------------------------------------------------------
 def test_takeoff_number_is_the_files():
-    data = json.loads((ROOT / 'benchmarks' / 'takeoff.json').read_text())
+    data = json.loads((ROOT / BENCH_TABLES / 'takeoff.json').read_text())
     runs, line = data['runs'], data['settings']['takeoff']          # the file's own take-off rule (0.75 x untrained)
     rows = {r['run'].split(':')[0] for r in runs}
     took = sum(r['mid']['step'] <= 200 and r['mid']['abs_rel'] < line * r['before']['abs_rel'] for r in runs)
     seeds = {r['seed'] for r in runs}
     want = f'within 200 steps on **{took} of {len(runs)} runs** ({len(rows)} rows x {len(seeds)} seeds'
     assert want in README and f'below {line:g} x the untrained' in README, f'the README should say: {want}, at {line:g} x'
+    assert f'`{BENCH_TABLES}/takeoff.md`' in README, f'the README should cite the table it reads, {BENCH_TABLES}/takeoff.md'
 
 
 def test_monodepth2_speed_numbers_are_the_files():
-    e = json.loads((ROOT / 'benchmarks' / 'monodepth2_step.json').read_text())['entries']
+    e = json.loads((ROOT / BENCH_TABLES / 'monodepth2_step.json').read_text())['entries']
     for preset in ('baseline', 'full'):
         want = f"**{e[preset]['relative_to_monodepth2']:.2f}x**"
-        assert want in README, f'the README should give {preset} at {want} of monodepth2 (benchmarks/monodepth2_step.json)'
+        assert want in README, f'the README should give {preset} at {want} of monodepth2 ({BENCH_TABLES}/monodepth2_step.json)'
+    assert f'`{BENCH_TABLES}/monodepth2_step.md`' in README, f'the README should cite {BENCH_TABLES}/monodepth2_step.md'
 
 
 def test_cost_table_is_the_files():
-    ct = load_script('command_times')
-    entries = json.loads((ROOT / 'results' / 'command_times.json').read_text())
-    want = ct.readme_table(entries)
-    assert want in README, f'the README cost table should read (benchmarks/command_times.py readme_table):\n{want}'
+    entries = json.loads((ROOT / BENCH_TABLES / 'command_times.json').read_text())
+    want = readme_table(entries)
+    assert want in README, f'the README cost table should read (command_times.readme_table, benchmarks/command_times.py --readme):\n{want}'
+    assert f'`{BENCH_TABLES}/command_times.md`' in README, f'the README should cite {BENCH_TABLES}/command_times.md'
