@@ -88,7 +88,7 @@ class TrainConfig:
     out_dir: str = 'runs/default'        # run folder: config, metrics, checkpoints, logs
     num_workers: int = 0                 # DataLoader worker processes (0: load in the training process)
     steps_per_epoch: int = 110           # 0: a full pass over the training snippets (the paper's epochs)
-    train_sequences: tuple = ()          # () = every training sequence the dataset has
+    train_sequences: tuple = ()          # (): every training sequence the dataset has
     test_sequences: tuple = ('09', '10') # sequences of the in-loop test (synthetic, kitti_odom; folder: held out, no ground truth)
     frame_ids: tuple = (0, -1, 1)        # a snippet's frames as offsets: the target 0 first, then the sources
     num_scales: int = 4                  # decoder scales in L_ph and L_s (1 to 4)
@@ -98,12 +98,12 @@ class TrainConfig:
     pose_net: str = 'cnn'                # 'cnn' (paper) | 'resnet' (Monodepth2)
     weights: str | None = None           # None (random) | 'imagenet' | path to a torchvision ResNet state dict
     augment: bool = True                 # colour jitter and flips on the training snippets
-    policy: str | None = None            # None = the ablation's policy
+    policy: str | None = None            # None: the ablation's policy
     alternate_schedule: str = 'step'     # 'step': alternate every step | 'k_steps' | 'epoch'
     alternate_every: int = 1             # k for 'k_steps'
-    warmup_steps: int = 100              # first N steps: the baseline objective, both networks (0 = the paper: the preset from step 1)
-    automask_warmup_steps: int = 100     # first N steps: Eq. (3) without the auto-mask (0 = the paper: auto-mask from the start)
-    lr_warmup_steps: int = 100           # lr rises linearly from lr/N to lr over the first N steps (0 = none, the paper)
+    warmup_steps: int = 100              # first N steps: the baseline objective, both networks (0: the paper, the preset from step 1)
+    automask_warmup_steps: int = 100     # first N steps: Eq. (3) without the auto-mask (0: the paper, auto-mask from the start)
+    lr_warmup_steps: int = 100           # lr rises linearly from lr/N to lr over the first N steps (0: none, the paper)
     pose_init_gain: float = 1.0          # x the pose head's initial weights (0: the pose net starts at zero motion)
     disp_init_depth: float = 0.0         # > 0: disparity heads' bias set so the untrained net predicts about this depth (m)
     source_depth_grad: bool = True       # Eq. (6) also trains through the source depths (False: detached; biased, see below)
@@ -113,12 +113,12 @@ class TrainConfig:
     icp_subsample: int = 2               # ICP's pose-update iterations use every k-th target pixel; the final search uses all
     ep_kind: str = 'point_line'          # epipolar distance of Eq. (14): 'point_line' | 'symmetric' | 'sampson' | 'algebraic'
     epipolar_pairs: str = 'reprojection' # E of Eq. (11) from p_s' ('reprojection': the paper as written) or ICP's p_s'' ('icp')
-    lowrank_samples: int = 2000          # pairs sampled for Eq. (12)/(13); 0 = all valid pixels
+    lowrank_samples: int = 2000          # pairs sampled for Eq. (12)/(13); 0: all valid pixels
     sub_lambda: float = 0.05             # lambda of the subspace term, Eq. (13)
     weights_loss: dict = field(default_factory=lambda: asdict(LossWeights())) # loss weights of Eq. (15)-(16) (LossWeights); a dict of some overrides, e.g. {"l3d": 0.01}
     eval_max_depth: float = 80.          # depth cap of the evaluation (m)
     eval_every: int = 1                  # evaluate on the test sequences every k epochs
-    eval_frames: int = 0                 # 0 = every test frame
+    eval_frames: int = 0                 # 0: every test frame
     eval_untrained: bool = True          # also evaluate the initial networks (history entry epoch 0)
     ckpt_every_steps: int = 200          # also checkpoint every N steps (0: at the end of each epoch only)
     resume: bool = True                  # continue from out_dir/checkpoints/last.pt when it exists
@@ -127,7 +127,7 @@ class TrainConfig:
     split: str | None = None             # kitti: training split list (default DATA/splits/eigen_zhou/train_files.txt)
     img_ext: str = '.png'                # kitti: '.png' or '.jpg' (after data_scripts/prepare_kitti_raw.py --jpeg)
     intrinsics: str | None = None        # folder: 'fx,fy,cx,cy' (pixels of the videos' frames) or a KITTI calib file; None: KITTI's normalised
-    static_threshold: float = 0.02       # folder: keep a frame that differs from the last kept one by >= this (mean grey level in [0, 1])
+    static_threshold: float = 0.02       # folder: keep a frame that differs from the last kept one by at least this (mean grey level in [0, 1])
     progress: bool = True                # progress bars and per-epoch lines on the console
     tensorboard: bool = True             # TensorBoard event files in out_dir/tensorboard (losses, lr, step time, test metrics, depth maps)
     log_every: int = 10                  # log.jsonl: one line (every term, motion_depth_stats) every N steps
@@ -136,7 +136,7 @@ class TrainConfig:
     precision: str = 'fp32'              # 'fp32' | 'bf16' | 'fp16': the networks under autocast in that dtype; losses and geometry stay float32 (fp16: with a gradient scaler)
     nproc: int = 1                       # processes on this node; > 1: the notebook and depthpose-train start them with torchrun (26_distributed)
     sync_bn: bool = True                 # several processes: BatchNorm statistics over the global batch (False: each process's own shard)
-    lr_scaling: str = 'none'             # several processes: 'none' = lr as given, whatever the global batch; 'linear' = lr x number of processes
+    lr_scaling: str = 'none'             # several processes: 'none': lr as given, whatever the global batch; 'linear': lr x number of processes
     dist_timeout_minutes: float = 30.    # several processes: a process waiting this long for the others fails the run
 
 # %% ../nbs/10_config.ipynb #3993af51

@@ -129,9 +129,9 @@ def main(argv: list | None = None) -> int:
     return 0
 
 # %% ../nbs/39_launch.ipynb #e6b899b7
-PARAMETERS_NOTE = """# The run's settings. papermill -p NAME VALUE sets any field of depthpose_nb.config.TrainConfig, named here or not;
-# depthpose-train --help lists them all. None: TrainConfig's default; '' is None where a field may be None; lists and
-# dicts: papermill -y 'train_sequences: ["00"]'. This cell is depthpose_nb.launch.parameters_cell(its names)."""
+PARAMETERS_NOTE = """# The run's settings: every field of depthpose_nb.config.TrainConfig, as depthpose-train --help lists them. None: the
+# field's default; '' is None where a field may be None; lists and dicts: papermill -y 'train_sequences: ["00"]'.
+# This cell is depthpose_nb.launch.parameters_cell(every field); tests/test_papermill_params.py checks it."""
 NOTEBOOK_TYPES = {'str | None': 'str', 'tuple': 'list'}     # a field's type as papermill passes it
 
 def parameters_cell(names) -> str:

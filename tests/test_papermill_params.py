@@ -1,5 +1,5 @@
 """papermill `-p` values must reach the run that nbs/train.ipynb starts, for every field of TrainConfig, whether its tagged
-`parameters` cell names it or not (nbdev_clean must not strip the tag); bad parameters must fail with a message saying
+`parameters` cell (which names every field; nbdev_clean must not strip the tag); bad parameters must fail with a message saying
 what is valid."""
 import ast, dataclasses, json, re, subprocess, sys, types
 from pathlib import Path
@@ -20,11 +20,11 @@ def cell_names() -> list:
     return [n.target.id for n in ast.parse(parameters_cell().source).body if isinstance(n, ast.AnnAssign)]
 
 def test_parameters_cell_is_tagged_and_generated():
-    "the cell names the settings a user typically sets, each None (TrainConfig's default), its text written from TrainConfig"
+    """the cell names every field of TrainConfig in its order (papermill warns "Passed unknown parameter" for a name it
+    lacks), each None (TrainConfig's default), its text written from TrainConfig"""
     from depthpose_nb import config, launch
     names = cell_names()
-    assert {'ablation', 'smoke', 'dataset', 'data_path', 'out_dir'} <= set(names), names
-    assert set(names) <= {f.name for f in dataclasses.fields(config.TrainConfig)}, names
+    assert names == [f.name for f in dataclasses.fields(config.TrainConfig)], names
     assert parameters_cell().source == launch.parameters_cell(names), (
         "the parameters cell is not what launch.parameters_cell writes from TrainConfig: put "
         f"launch.parameters_cell({names!r}) in it")
