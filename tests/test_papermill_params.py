@@ -1,6 +1,6 @@
-"""papermill `-p` values must reach the run that nbs/train.ipynb starts, for every field of TrainConfig, whether its tagged
-`parameters` cell (which names every field; nbdev_clean must not strip the tag); bad parameters must fail with a message saying
-what is valid."""
+"""papermill `-p` values must reach the run that nbs/train.ipynb starts, for every field of TrainConfig, which its tagged
+`parameters` cell names (nbdev_clean must not strip the tag); bad parameters must fail with a message saying what is
+valid."""
 import ast, dataclasses, json, re, subprocess, sys, types
 from pathlib import Path
 import nbformat, pytest
