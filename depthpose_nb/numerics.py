@@ -122,10 +122,10 @@ def fingerprint_parts(settings: dict | None = None, cases: dict | None = None) -
 
 # %% ../nbs/28_numerics.ipynb #ae83658a
 def source_key() -> str:
-    "Helper: a digest of every .py file of the package (name and bytes), torch's and Python's versions."
+    "Helper: a digest of every .py file of the package and its subpackages (path and bytes), torch's and Python's versions."
     root = Path(training.__file__).parent
     h = hashlib.sha256(f'{torch.__version__} {platform.python_version()}'.encode())
-    for f in sorted(root.glob('*.py')): h.update(f.name.encode()); h.update(f.read_bytes())
+    for f in sorted(root.rglob('*.py')): h.update(f.relative_to(root).as_posix().encode()); h.update(f.read_bytes())
     return h.hexdigest()[:16]
 
 def cache_file() -> Path:

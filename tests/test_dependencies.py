@@ -24,7 +24,8 @@ def sets() -> dict:
 
 def imports() -> dict:
     """{distribution: {'module': set of files importing it at module level, 'lazy': ... inside a function or class}} for
-    every non-stdlib import of depthpose_nb/*.py (torch.utils.tensorboard counts as tensorboard)."""
+    every non-stdlib import of depthpose_nb/*.py and its subpackages' files (named by their path under depthpose_nb/, e.g.
+    'synthetic/textures.py'; torch.utils.tensorboard counts as tensorboard)."""
     out = {}
     def visit(nodes, f, lazy):
         for n in nodes:
@@ -38,7 +39,8 @@ def imports() -> dict:
             inner = lazy or isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef, ast.Lambda))
             for field in ('body', 'orelse', 'finalbody', 'handlers'):
                 if isinstance(getattr(n, field, None), list): visit(getattr(n, field), f, inner)
-    for p in sorted((ROOT / 'depthpose_nb').glob('*.py')): visit(ast.parse(p.read_text()).body, p.name, False)
+    pkg = ROOT / 'depthpose_nb'
+    for p in sorted(pkg.rglob('*.py')): visit(ast.parse(p.read_text()).body, p.relative_to(pkg).as_posix(), False)
     return out
 
 

@@ -37,12 +37,13 @@ def test_index_lists_every_notebook():
     "nbs/index.ipynb's table names every notebook (numbered modules and jobs) with its module"
     import json
     text = ''.join(''.join(c['source']) for c in json.loads((ROOT / 'nbs' / 'index.ipynb').read_text())['cells'])
-    rows = dict(re.findall(r'^\| `([\w]+)` \| `?([\w-]+)`? \|', text, flags=re.M))
+    rows = dict(re.findall(r'^\| `([\w]+)` \| `?([\w.-]+)`? \|', text, flags=re.M))
     nbs = sorted(p.stem for p in (ROOT / 'nbs').glob('*.ipynb') if p.stem != 'index' and not p.stem.startswith('_'))
     missing = [n for n in nbs if n not in rows]
     assert not missing, f'nbs/index.ipynb does not list {missing}'
     for nb, mod in rows.items():
-        if re.match(r'\d\d_', nb): assert (ROOT / 'depthpose_nb' / f'{mod}.py').exists(), f'{nb}: no module {mod}'
+        path = ROOT / 'depthpose_nb' / mod.replace('.', '/')          # a module or a subpackage (`synthetic.render`, `synthetic`)
+        if re.match(r'\d\d_', nb): assert path.with_suffix('.py').exists() or (path / '__init__.py').exists(), f'{nb}: no module {mod}'
 
 def test_results_table_commands_wrote_their_files():
     """Each row of CONTRIBUTING.md's table of measured files that gives a command for a `benchmarks/` file gives one that
