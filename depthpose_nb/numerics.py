@@ -10,7 +10,7 @@ from pathlib import Path
 import torch
 
 from . import synthetic, training
-from .config import ABLATIONS, TrainConfig, validate
+from .config import ABLATIONS, validate
 from .geometry import kitti_intrinsics
 from .data import atomic_write
 
