@@ -13,8 +13,9 @@ import concurrent.futures as cf, multiprocessing as mp
 
 def _task(args):
     from depthpose_nb import data, synthetic as syn
+    from depthpose_nb.synthetic import benchmark
     spec, cfg, H, W, frames, out = args
-    scene = syn._SCENES.get('bench') or syn._SCENES.setdefault('bench', syn.build_sequence(cfg, spec))
+    scene = benchmark._SCENES.get('bench') or benchmark._SCENES.setdefault('bench', syn.build_sequence(cfg, spec))
     K = syn.kitti_K(H, W)
     for i in frames:
         rgb, depth, moving = syn.render_frame(scene, scene.traj.poses[i], K, H, W, t=i)
@@ -23,9 +24,9 @@ def _task(args):
 
 
 def _parallel(workers, spec, cfg, H, W, frames, out):
-    from depthpose_nb import data, synthetic as syn
+    from depthpose_nb.synthetic import benchmark
     chunks = [frames[i::workers] for i in range(workers)]
-    with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context('fork'), initializer=syn._worker_init) as ex:
+    with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context('fork'), initializer=benchmark._worker_init) as ex:
         list(ex.map(_task, [(spec, cfg, H, W, frames[:2], None)] * workers))       # warm-up: scene + atlas
         t = time.perf_counter()
         n = sum(ex.map(_task, [(spec, cfg, H, W, c, out) for c in chunks]))
@@ -40,7 +41,7 @@ def main(argv=None):
     p.add_argument('--workers', type=int, default=2, help='worker processes (one thread each)')
     p.add_argument('--seed', type=int, default=0)
     a = p.parse_args(argv)
-    from depthpose_nb import data, synthetic as syn
+    from depthpose_nb import synthetic as syn
     syn.fast_malloc()
     cfg = syn.SceneConfig()
     spec = dict(id='01', split='train', frames=a.frames, moving_cars=True, seed=[a.seed, 0, 1])

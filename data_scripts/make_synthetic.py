@@ -13,7 +13,7 @@ Example: .venv/bin/python data_scripts/make_synthetic.py --root data/synthetic -
 import argparse, json, shutil, sys
 from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from depthpose_nb import download, synthetic as S
+from depthpose_nb import data, download, synthetic as S
 
 
 def main(argv=None):
@@ -41,7 +41,7 @@ def main(argv=None):
         print(f'Synthetic benchmark plan (dry run: nothing is rendered or written)\nroot: {a.root} ({state})')
         todo = 0
         for s in specs:
-            miss = s['frames'] if diff else len(S.missing_frames(a.root / 'sequences' / s['id'], s['frames']))
+            miss = s['frames'] if diff else len(data.missing_frames(a.root / 'sequences' / s['id'], s['frames']))
             todo += miss
             print(f"  sequence {s['id']} ({s['split']}, {'moving cars' if s['moving_cars'] else 'static'}): "
                   f"{s['frames']} frames, {miss} to render, seed {s['seed']}")

@@ -48,7 +48,7 @@ def test_the_import_walk_sees_what_it_must():
     found = imports()
     assert {'torch', 'numpy', 'opencv-python-headless', 'kornia'} <= {d for d, v in found.items() if v['module']}
     assert 'media.py' in found['av']['lazy'] and not found['av']['module']                  # the optional H.264 writer
-    assert 'monitor.py' in found['tensorboard']['lazy'] and 'synthetic.py' in found['scikit-image']['lazy']
+    assert 'monitor.py' in found['tensorboard']['lazy'] and 'synthetic/textures.py' in found['scikit-image']['lazy']
 
 def test_every_import_has_its_set():
     s = sets(); core = {name(r) for r in s['core']}; extra = {name(r) for k, v in s.items() if k != 'core' for r in v}
