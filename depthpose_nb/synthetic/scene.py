@@ -113,79 +113,116 @@ def _foliage_material(rng, atlas):
     tint = np.array([rng.uniform(0.18, 0.3), rng.uniform(0.32, 0.45), rng.uniform(0.1, 0.2)])
     return atlas.index('grass'), tint, 1.0, 512 / 1.2, np.zeros(3), ()
 
+# %% ../../nbs/05_synthetic_3_scene.ipynb #d62b173a
+def _street_layout(cfg, rng):
+    """helper: the lateral layout of one street -> dict of floats (m): lane width `lane`, kerbs `kerb_r`, `kerb_l` and
+    building lines `line_r`, `line_l` (|d| right / left of the centreline), the centre line's `dash` and `dash_period`"""
+    lane = rng.uniform(*cfg.lane_width)
+    kerb_r, kerb_l = lane / 2 + cfg.parking_width, 1.5 * lane + cfg.parking_width          # |d| of the kerbs
+    line_r, line_l = kerb_r + rng.uniform(*cfg.sidewalk_width), kerb_l + rng.uniform(*cfg.sidewalk_width)
+    return dict(lane=lane, kerb_r=kerb_r, kerb_l=kerb_l, line_r=line_r, line_l=line_l,
+                dash=rng.uniform(2.5, 4.0), dash_period=rng.uniform(8.0, 12.0))
+
+def _add_tree(b, cfg, path, rng, atlas, s_mid, gap, line, side):
+    "helper: append a tree standing in a `gap` (m) of the front row at arclength `s_mid` to the box lists `b`: trunk + canopy"
+    hc, dl = rng.uniform(1.2, 2.0), line + rng.uniform(0.5, 2.5)
+    trunk = np.array([0.15, rng.uniform(1.2, 1.8), 0.15])
+    c, yaw = _box_on_street(path, s_mid, dl + hc - 0.15, side, trunk, cfg)
+    _add_box(b, c, yaw, trunk, KIND_POLE, atlas.index('gravel'), np.array([0.35, 0.27, 0.2]), 0.4, 512.0)
+    canopy = np.array([hc, rng.uniform(1.2, 1.8), min(hc, gap / 2)])
+    c2, yaw2 = _box_on_street(path, s_mid, dl, side, canopy, cfg)
+    c2[1] = c[1] - trunk[1] - canopy[1] + 0.4
+    _add_box(b, c2, yaw2, canopy, KIND_FOLIAGE, *_foliage_material(rng, atlas))
+
+def _front_row(b, cfg, path, rng, atlas, side, line, s_end, n_built):
+    """helper: append the facades along building line |d| = `line` on `side` (+1 right, -1 left) up to arclength `s_end`,
+    with gaps (a tree in most) and setbacks (a hedge in front of some) to `b`; returns the count of buildings so far"""
+    s = path.s0 + 2
+    while s < s_end and n_built < cfg.n_buildings_max:
+        if rng.random() < cfg.gap_prob:
+            gap = rng.uniform(*cfg.gap_length)
+            if gap > 4 and rng.random() < 0.7: _add_tree(b, cfg, path, rng, atlas, s + gap / 2, gap, line, side)
+            s += gap
+        L = rng.uniform(*cfg.building_length); hgt = rng.uniform(*cfg.building_height)
+        half = np.array([rng.uniform(*cfg.building_depth) / 2, hgt / 2, L / 2])
+        setback = rng.uniform(*cfg.extra_setback)
+        c, yaw = _box_on_street(path, s + L / 2, line + setback, side, half, cfg)
+        _add_box(b, c, yaw, half, KIND_BUILDING, *_building_material(rng, atlas, hgt)); n_built += 1
+        if setback > 1.2 and rng.random() < 0.6:                 # hedge along the front garden
+            hh = np.array([rng.uniform(0.25, 0.45), rng.uniform(0.35, 0.75), L / 2 - 0.3])
+            c, yaw = _box_on_street(path, s + L / 2, line + 0.1, side, hh, cfg)
+            _add_box(b, c, yaw, hh, KIND_FOLIAGE, *_foliage_material(rng, atlas))
+        s += L + rng.uniform(0, 0.3)
+    return n_built
+
+def _back_row(b, cfg, path, rng, atlas, side, line, s_end, n_built):
+    """helper: append the taller second row of buildings, 20-30 m behind building line `line` on `side` and seen through
+    the gaps of the front row, to `b` (none unless cfg.back_row); returns the count of buildings so far"""
+    s = path.s0 + 2
+    while cfg.back_row and s < s_end and n_built < cfg.n_buildings_max:
+        L = rng.uniform(15, 40); hgt = rng.uniform(10, 30)
+        half = np.array([rng.uniform(10, 20) / 2, hgt / 2, L / 2])
+        c, yaw = _box_on_street(path, s + L / 2, line + rng.uniform(20, 30), side, half, cfg)
+        _add_box(b, c, yaw, half, KIND_BUILDING, *_building_material(rng, atlas, hgt)); n_built += 1
+        s += L
+    return n_built
+
+def _parked_cars(b, cfg, path, rng, atlas, side, kerb, s_end):
+    """helper: append the cars of the parking lane inside the kerb |d| = `kerb` on `side` to `b`: slots of 5.6-7.5 m,
+    each occupied with probability cfg.parked_prob, facing the traffic of their side"""
+    s = path.s0 + 2
+    while s < s_end:
+        s += rng.uniform(5.6, 7.5)
+        if s >= s_end: break
+        if rng.random() < cfg.parked_prob:
+            d = kerb - cfg.parking_width / 2 + rng.uniform(-0.15, 0.15)
+            x, z, sn, cs = path.eval(s)
+            yaw = np.arctan2(sn, cs) + rng.uniform(-0.04, 0.04) + (np.pi if side < 0 else 0.0)
+            mat = _car_material(rng, atlas)
+            for half, off, y, kind in _car_boxes(rng):
+                c = np.array([x + side * d * cs + off * np.sin(yaw), cfg.cam_height - y, z - side * d * sn + off * np.cos(yaw)])
+                _add_box(b, c, yaw, half, kind, *mat)
+
+def _street_lamps(b, cfg, path, rng, atlas, side, kerb, s_end):
+    """helper: append the street lamps 0.45 m behind the kerb |d| = `kerb` on `side` to `b`, spaced cfg.pole_spacing m
+    (none where its maximum is 0)"""
+    s = path.s0 + rng.uniform(0, 10)
+    while cfg.pole_spacing[1] > 0 and s < s_end:
+        half = np.array([0.09, rng.uniform(4.5, 7.0) / 2, 0.09])
+        d = kerb + 0.45
+        x, z, sn, cs = path.eval(s)
+        c = np.array([x + side * d * cs, cfg.cam_height - half[1], z - side * d * sn])
+        _add_box(b, c, np.arctan2(sn, cs), half, KIND_POLE, atlas.index('gravel'),
+                 np.full(3, rng.uniform(0.4, 0.6)), 0.5, 512 / 1.0)
+        s += rng.uniform(*cfg.pole_spacing)
+
+def _lighting(cfg, rng, n):
+    """helper: the light of one street: sun direction (3,) (unit, pointing down from the sun), sky colours (2, 3)
+    (horizon, zenith) and a smooth exposure gain (n,) per frame"""
+    el, az = np.radians(rng.uniform(25, 65)), rng.uniform(0, 2 * np.pi)
+    sun = np.array([np.cos(el) * np.sin(az), -np.sin(el), np.cos(el) * np.cos(az)])
+    sky = np.array([[0.80, 0.85, 0.90], [0.32, 0.52, 0.85]]) * rng.uniform(0.9, 1.05, (2, 1))
+    exposure = 1 + cfg.exposure_jitter * _smooth_noise(rng, n, 20)
+    return sun, sky, exposure
+
 # %% ../../nbs/05_synthetic_3_scene.ipynb #6cbf992d
 def make_scene(cfg, traj, rng, moving=False):
     """Place the street around a trajectory (helper): road (lanes, parking lanes, kerbs, sidewalks), building facades
     on both sides at varying setbacks with gaps (+ a taller back row), parked cars, street lamps and, if `moving`,
     `cfg.n_moving` independently moving cars (oncoming lane, sometimes one lead car in the camera's lane).
     Everything is an oriented box aligned with the local road tangent. Returns a Scene."""
-    atlas, path, n = get_atlas(), traj.path, len(traj.s)
-    lane = rng.uniform(*cfg.lane_width)
-    kerb_r, kerb_l = lane / 2 + cfg.parking_width, 1.5 * lane + cfg.parking_width          # |d| of the kerbs
-    line_r, line_l = kerb_r + rng.uniform(*cfg.sidewalk_width), kerb_l + rng.uniform(*cfg.sidewalk_width)
-    street = dict(lane=lane, kerb_r=kerb_r, kerb_l=kerb_l, line_r=line_r, line_l=line_l,
-                  dash=rng.uniform(2.5, 4.0), dash_period=rng.uniform(8.0, 12.0))
+    atlas, path = get_atlas(), traj.path
+    street = _street_layout(cfg, rng)
     b = _new_boxes()
     s_end = min(traj.s[-1] + cfg.max_depth + 30, path.s_max - 2)
-    n_built = 0
-    for side, line in ((1, line_r), (-1, line_l)):
-        s = path.s0 + 2
-        while s < s_end and n_built < cfg.n_buildings_max:        # front row
-            if rng.random() < cfg.gap_prob:
-                gap = rng.uniform(*cfg.gap_length)
-                if gap > 4 and rng.random() < 0.7:                   # a tree in the gap: trunk + box canopy
-                    hc, dl = rng.uniform(1.2, 2.0), line + rng.uniform(0.5, 2.5)
-                    trunk = np.array([0.15, rng.uniform(1.2, 1.8), 0.15])
-                    c, yaw = _box_on_street(path, s + gap / 2, dl + hc - 0.15, side, trunk, cfg)
-                    _add_box(b, c, yaw, trunk, KIND_POLE, atlas.index('gravel'), np.array([0.35, 0.27, 0.2]), 0.4, 512.0)
-                    canopy = np.array([hc, rng.uniform(1.2, 1.8), min(hc, gap / 2)])
-                    c2, yaw2 = _box_on_street(path, s + gap / 2, dl, side, canopy, cfg)
-                    c2[1] = c[1] - trunk[1] - canopy[1] + 0.4
-                    _add_box(b, c2, yaw2, canopy, KIND_FOLIAGE, *_foliage_material(rng, atlas))
-                s += gap
-            L = rng.uniform(*cfg.building_length); hgt = rng.uniform(*cfg.building_height)
-            half = np.array([rng.uniform(*cfg.building_depth) / 2, hgt / 2, L / 2])
-            setback = rng.uniform(*cfg.extra_setback)
-            c, yaw = _box_on_street(path, s + L / 2, line + setback, side, half, cfg)
-            _add_box(b, c, yaw, half, KIND_BUILDING, *_building_material(rng, atlas, hgt)); n_built += 1
-            if setback > 1.2 and rng.random() < 0.6:                 # hedge along the front garden
-                hh = np.array([rng.uniform(0.25, 0.45), rng.uniform(0.35, 0.75), L / 2 - 0.3])
-                c, yaw = _box_on_street(path, s + L / 2, line + 0.1, side, hh, cfg)
-                _add_box(b, c, yaw, hh, KIND_FOLIAGE, *_foliage_material(rng, atlas))
-            s += L + rng.uniform(0, 0.3)
-        s = path.s0 + 2
-        while cfg.back_row and s < s_end and n_built < cfg.n_buildings_max:   # back row, seen through the gaps
-            L = rng.uniform(15, 40); hgt = rng.uniform(10, 30)
-            half = np.array([rng.uniform(10, 20) / 2, hgt / 2, L / 2])
-            c, yaw = _box_on_street(path, s + L / 2, line + rng.uniform(20, 30), side, half, cfg)
-            _add_box(b, c, yaw, half, KIND_BUILDING, *_building_material(rng, atlas, hgt)); n_built += 1
-            s += L
-        s = path.s0 + 2
-        while s < s_end:                                          # parking slots
-            s += rng.uniform(5.6, 7.5)
-            if s >= s_end: break
-            if rng.random() < cfg.parked_prob:
-                d = (kerb_r if side > 0 else kerb_l) - cfg.parking_width / 2 + rng.uniform(-0.15, 0.15)
-                x, z, sn, cs = path.eval(s)
-                yaw = np.arctan2(sn, cs) + rng.uniform(-0.04, 0.04) + (np.pi if side < 0 else 0.0)
-                mat = _car_material(rng, atlas)
-                for half, off, y, kind in _car_boxes(rng):
-                    c = np.array([x + side * d * cs + off * np.sin(yaw), cfg.cam_height - y, z - side * d * sn + off * np.cos(yaw)])
-                    _add_box(b, c, yaw, half, kind, *mat)
-        s = path.s0 + rng.uniform(0, 10)
-        while cfg.pole_spacing[1] > 0 and s < s_end:              # street lamps at the kerb
-            half = np.array([0.09, rng.uniform(4.5, 7.0) / 2, 0.09])
-            d = (kerb_r if side > 0 else kerb_l) + 0.45
-            x, z, sn, cs = path.eval(s)
-            c = np.array([x + side * d * cs, cfg.cam_height - half[1], z - side * d * sn])
-            _add_box(b, c, np.arctan2(sn, cs), half, KIND_POLE, atlas.index('gravel'),
-                     np.full(3, rng.uniform(0.4, 0.6)), 0.5, 512 / 1.0)
-            s += rng.uniform(*cfg.pole_spacing)
-    movers = _make_movers(cfg, traj, rng, lane, atlas) if moving and cfg.n_moving > 0 else None
-    el, az = np.radians(rng.uniform(25, 65)), rng.uniform(0, 2 * np.pi)
-    sun = np.array([np.cos(el) * np.sin(az), -np.sin(el), np.cos(el) * np.cos(az)])
-    sky = np.array([[0.80, 0.85, 0.90], [0.32, 0.52, 0.85]]) * rng.uniform(0.9, 1.05, (2, 1))
-    exposure = 1 + cfg.exposure_jitter * _smooth_noise(rng, n, 20)
+    n_built = 0                                                   # cfg.n_buildings_max counts both sides and rows
+    for side, line, kerb in ((1, street['line_r'], street['kerb_r']), (-1, street['line_l'], street['kerb_l'])):
+        n_built = _front_row(b, cfg, path, rng, atlas, side, line, s_end, n_built)
+        n_built = _back_row(b, cfg, path, rng, atlas, side, line, s_end, n_built)
+        _parked_cars(b, cfg, path, rng, atlas, side, kerb, s_end)
+        _street_lamps(b, cfg, path, rng, atlas, side, kerb, s_end)
+    movers = _make_movers(cfg, traj, rng, street['lane'], atlas) if moving and cfg.n_moving > 0 else None
+    sun, sky, exposure = _lighting(cfg, rng, len(traj.s))
     return Scene(cfg, traj, street, _stack_boxes(b), movers, sun, sky, exposure, int(rng.integers(2 ** 62)))
 
 # %% ../../nbs/05_synthetic_3_scene.ipynb #8fb9c4a9
