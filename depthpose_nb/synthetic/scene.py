@@ -81,7 +81,6 @@ def _building_material(rng, atlas, height):
     glass = np.array([0.10, 0.13, 0.17]) * rng.uniform(0.8, 1.6)
     if rng.random() < 0.55:
         name = POSTERS[rng.integers(len(POSTERS))]
-        tile = atlas.tiles[name]
         h_img, w_img = {'astronaut': (512, 512), 'coffee': (400, 600), 'chelsea': (300, 451), 'rocket': (427, 640),
                         'motorcycle': (500, 741), 'camera': (512, 512), 'ihc': (512, 512)}[name]
         ph = rng.uniform(1.4, 2.2); pw = ph * w_img / h_img
