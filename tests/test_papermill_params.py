@@ -79,14 +79,14 @@ def run_pm(tmp_path, *params):
     return subprocess.run(args, capture_output=True, text=True, cwd=ROOT)
 
 def test_p_values_reach_the_run(tmp_path):
-    assert 'pose_net' not in cell_names()
     out = tmp_path / 'run'
     r = run_pm(tmp_path, ('smoke', True), ('ablation', 'l3d_log'), ('seed', 7), ('out_dir', out), ('pose_net', 'resnet'),
                ('data_path', tmp_path / 'data' / 'synthetic'))
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     cfg = json.loads((out / 'config.json').read_text())
     assert cfg['config']['ablation'] == 'l3d_log' and cfg['config']['seed'] == 7 and cfg['config']['smoke'] is True
-    assert cfg['config']['pose_net'] == 'resnet'                  # a field that the parameters cell does not name
+    assert cfg['config']['pose_net'] == 'resnet'
+    assert 'unknown parameter' not in r.stderr, r.stderr[-2000:]   # papermill knows every name the run takes
     assert cfg['ablation']['terms']['l3d'] == 'log' and cfg['ablation']['terms']['ep'] is False
     m = json.loads((out / 'metrics.json').read_text())
     assert 'abs_rel' in m['final']['mean']
