@@ -17,7 +17,7 @@ the markdown is rendered from the whole JSON. tests/test_readme.py checks the RE
 import argparse, json, os, statistics, subprocess, sys, tempfile, time
 from pathlib import Path
 
-from depthpose_nb.download import format_bytes       # the package's one byte formatter (decimal units)
+from depthpose_nb.files import format_bytes          # the package's one byte formatter (decimal units)
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / 'results' / 'command_times.json'

@@ -31,6 +31,7 @@ from pathlib import Path
 import torch
 
 from depthpose_nb import checkpoint, training
+from depthpose_nb.files import git_commit
 
 
 def parse_run(spec: str):
@@ -101,11 +102,8 @@ def median_test_depth(cfg, out_dir, frames):
 
 def this_command(script: str = 'benchmarks/short_runs.py') -> dict:
     "This call of `script`: `command` (the command line), `commit` (short, of the code it ran; '' outside a git checkout)."
-    import subprocess
-    try: rev = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True, text=True,
-                              cwd=Path(__file__).parent).stdout.strip()
-    except OSError: rev = ''
-    return dict(command=' '.join(shlex.quote(x) for x in ['.venv/bin/python', script, *sys.argv[1:]]), commit=rev)
+    return dict(command=' '.join(shlex.quote(x) for x in ['.venv/bin/python', script, *sys.argv[1:]]),
+                commit=git_commit(Path(__file__).parent))
 
 
 def command_record(c) -> dict:

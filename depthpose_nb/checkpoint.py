@@ -4,7 +4,7 @@
 
 # %% ../nbs/11_checkpoint.ipynb #68f61507
 from __future__ import annotations
-import json, os, pickle, random, re, zipfile
+import json, pickle, random, re, zipfile
 from dataclasses import asdict
 from pathlib import Path
 import numpy as np
@@ -13,6 +13,7 @@ import torch
 from . import networks
 from .config import TrainConfig, resolve_device
 from .data import free_bytes
+from .files import atomic_path, format_bytes
 from .monodepth2 import read_monodepth2_folder
 
 # %% auto #0
@@ -130,19 +131,13 @@ def save_checkpoint(path, cfg: TrainConfig, depth_net, pose_net, optimizers: dic
 def _atomic_torch_save(state: dict, path: Path) -> Path:
     """Helper: `torch.save` to a per-process temporary name beside `path`, then rename; a write that fails (a full disk)
     removes its temporary file and is an OSError naming `path` and the free space, leaving the file at `path` as it was."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f'{path.name}.tmp{os.getpid()}')       # per process: two writers never share one
-    try: torch.save(state, tmp)
-    except BaseException as e:
-        tmp.unlink(missing_ok=True)
-        if not isinstance(e, (RuntimeError, OSError)): raise
-        raise OSError(f"could not write checkpoint {path} ({type(e).__name__}: {str(e)[:200]}); {_mb(free_bytes(path.parent))} "
+    try:
+        with atomic_path(path) as tmp: torch.save(state, tmp)        # NAME.tmpPID: two writers never share one
+    except (RuntimeError, OSError) as e:
+        raise OSError(f"could not write checkpoint {path} ({type(e).__name__}: {str(e)[:200]}); {format_bytes(free_bytes(path.parent))} "
                       f"free on its disk; the previous {path.name} is kept (if there was one). Free some space, then run "
                       "again with the same out_dir to resume") from None
-    os.replace(tmp, path)
     return path
-
-def _mb(n): return f"{n / 1e6:.1f} MB"
 
 def checkpoint_space(arch: dict, epoch_files: int, have_last: bool = False) -> int:
     """Bytes a run of architecture `arch` needs free for its checkpoints, plus 5 %: `epoch_files` epoch files (the weights)
@@ -159,8 +154,8 @@ def check_checkpoint_space(folder, arch: dict, epoch_files: int, have_last: bool
     found before training, not as torch's 'unexpected pos' at a checkpoint); returns the free bytes."""
     need, free = checkpoint_space(arch, epoch_files, have_last), free_bytes(folder)
     if need > free:
-        raise OSError(f"not enough disk space at {Path(folder).absolute()} for the checkpoints of this run: {_mb(need)} needed "
-                      f"(last.pt and {epoch_files} epoch files), {_mb(free)} free. Free some space or choose another out_dir")
+        raise OSError(f"not enough disk space at {Path(folder).absolute()} for the checkpoints of this run: {format_bytes(need)} needed "
+                      f"(last.pt and {epoch_files} epoch files), {format_bytes(free)} free. Free some space or choose another out_dir")
     return free
 
 # %% ../nbs/11_checkpoint.ipynb #684cf928

@@ -10,16 +10,17 @@ import cv2
 from tqdm import tqdm
 
 from .data import atomic_write, free_bytes
+from .files import atomic_path, format_bytes
 
 # %% auto #0
 __all__ = ['KITTI_S3', 'MONODEPTH2_RAW', 'KITTI_ARCHIVE_LIST_URL', 'MONODEPTH2_SPLITS', 'KITTI_RAW_DRIVES',
            'KITTI_RAW_APPROX_BYTES', 'KITTI_DEPTH_ANNOTATED', 'KITTI_ODOMETRY_ARCHIVES', 'MAKE3D_BASE',
            'MAKE3D_ARCHIVES', 'CITYSCAPES_ARCHIVES', 'SHA256_MANIFEST', 'kitti_raw_archive_urls', 'parse_url_list',
-           'format_bytes', 'DownloadError', 'unreachable', 'remote_size', 'fetch_text', 'download_file',
-           'read_sha256_file', 'record_sha256', 'check_archive_digest', 'check_source_url', 'check_disk_space',
-           'archive_members_size', 'verify_archive', 'check_archive', 'extract_archive', 'archive_state',
-           'prepare_archive', 'png_to_jpeg', 'convert_images_to_jpeg', 'jpeg_sampling_factors', 'add_source_arguments',
-           'source_options', 'run_data_script', 'mirrored']
+           'DownloadError', 'unreachable', 'remote_size', 'fetch_text', 'download_file', 'read_sha256_file',
+           'record_sha256', 'check_archive_digest', 'check_source_url', 'check_disk_space', 'archive_members_size',
+           'verify_archive', 'check_archive', 'extract_archive', 'archive_state', 'prepare_archive', 'png_to_jpeg',
+           'convert_images_to_jpeg', 'jpeg_sampling_factors', 'add_source_arguments', 'source_options',
+           'run_data_script', 'mirrored']
 
 # %% ../nbs/17_download.ipynb #b2855cd5
 KITTI_S3 = 'https://s3.eu-central-1.amazonaws.com/avg-kitti/'
@@ -53,12 +54,6 @@ def parse_url_list(text) -> list:
     """helper: the non-empty, stripped lines of a URL list."""
     return [l.strip() for l in text.splitlines() if l.strip()]
 
-def format_bytes(n) -> str:
-    """helper: 1234567 -> '1.2 MB' (decimal units, as the dataset pages state sizes)."""
-    if n is None: return 'unknown'
-    for unit in ('B', 'kB', 'MB', 'GB', 'TB'):
-        if abs(n) < 1000 or unit == 'TB': return f'{n:.0f} {unit}' if unit == 'B' else f'{n:.1f} {unit}'
-        n /= 1000
 
 # %% ../nbs/17_download.ipynb #3773d9cd
 class DownloadError(OSError):
@@ -384,10 +379,9 @@ def png_to_jpeg(src, dst=None, quality=92, remove_png=True) -> Path:
     src = Path(src); dst = src.with_suffix('.jpg') if dst is None else Path(dst)
     img = cv2.imread(str(src), cv2.IMREAD_COLOR)
     if img is None: raise ValueError(f"cannot read image {src}")
-    tmp = dst.with_name(dst.stem + '.tmp.jpg')
     params = [cv2.IMWRITE_JPEG_QUALITY, int(quality), cv2.IMWRITE_JPEG_SAMPLING_FACTOR, cv2.IMWRITE_JPEG_SAMPLING_FACTOR_420]
-    if not cv2.imwrite(str(tmp), img, params): raise OSError(f"could not write {tmp}")
-    os.replace(tmp, dst)
+    with atomic_path(dst, keep_suffix=True) as tmp:          # cv2 picks the encoder by the ending
+        if not cv2.imwrite(str(tmp), img, params): raise OSError(f"could not write {tmp}")
     if remove_png: src.unlink()
     return dst
 

@@ -11,6 +11,7 @@ import torch
 from . import networks, photometric
 from .checkpoint import load_models
 from .data import free_bytes
+from .files import atomic_path, format_bytes
 
 # %% auto #0
 __all__ = ['EXPORT_FORMATS', 'ONNX_MIN_TORCH', 'DepthExport', 'PoseExport', 'pose_path', 'check_export_target', 'export_size',
@@ -54,8 +55,6 @@ def _save(module, example: tuple, fmt: str, out: Path, names_in, names_out):
                                dynamic_shapes=tuple({0: batch} for _ in example), dynamo=True, external_data=False)
         finally: log.setLevel(level)
 
-def _mb(n): return f"{n / 1e6:.1f} MB"
-
 def check_export_target(out, force: bool = False) -> Path:
     """Helper: `out` as a Path, after a one-line error (naming it) unless an export can be written there: `out` is no
     folder, holds no file unless `force` (FileExistsError), and its folder (or the first existing one above) is writable."""
@@ -76,24 +75,20 @@ def export_size(*nets) -> int:
 
 def _write_all(jobs: list) -> list:
     """Helper: each `(module, example, fmt, out, names_in, names_out)` of `jobs` to a temporary file beside its `out`, then
-    all renamed into place (`os.replace`) once every one is written. A write that fails (a full disk, a permission, torch's
-    'unexpected pos') removes the temporary files and is an OSError naming its path: the files at the `out`s stay as they were."""
-    tmps, out = [], jobs[0][3]
+    all renamed into place (`files.atomic_path`, `os.replace`) once every one is written. A write that fails (a full disk, a
+    permission, torch's 'unexpected pos') removes the temporary files and is an OSError naming its path: the files at the
+    `out`s stay as they were."""
+    stale = [j[3].with_name(j[3].name + '.data') for j in jobs if j[2] == 'onnx' and j[3].exists()]   # an older export's weights
+    out = jobs[0][3]
     try:
-        for module, example, fmt, out, names_in, names_out in jobs:
-            out.parent.mkdir(parents=True, exist_ok=True)
-            tmps.append(out.with_name(f'{out.stem}.tmp{os.getpid()}{out.suffix}'))
-            _save(module, example, fmt, tmps[-1], names_in, names_out)
-    except BaseException as e:
-        for t in tmps: t.unlink(missing_ok=True)
-        if not isinstance(e, (OSError, RuntimeError)): raise
+        with contextlib.ExitStack() as renames:                        # leaving it renames every temporary file, or none
+            for module, example, fmt, out, names_in, names_out in jobs:
+                _save(module, example, fmt, renames.enter_context(atomic_path(out, keep_suffix=True)), names_in, names_out)
+    except (OSError, RuntimeError) as e:
         raise OSError(f"could not write {out} ({type(e).__name__}: {' '.join(str(e).split())[:200]}); "
-                      f"{_mb(free_bytes(out.parent))} free on its disk; the file already there (if any) is kept. "
+                      f"{format_bytes(free_bytes(out.parent))} free on its disk; the file already there (if any) is kept. "
                       "Free some space or choose another --out") from None
-    for t, (_, _, fmt, out, _, _) in zip(tmps, jobs):
-        stale = out.with_name(out.name + '.data') if fmt == 'onnx' and out.exists() else None
-        os.replace(t, out)
-        if stale: stale.unlink(missing_ok=True)     # the weights of the ONNX file just replaced (the new one holds its own)
+    for s in stale: s.unlink(missing_ok=True)       # the ONNX files just replaced hold their own weights
     return [job[3] for job in jobs]
 
 ONNX_MIN_TORCH = (2, 8)   # the oldest torch whose ONNX export of these networks was run (.ci/torch_floor NBS=24_export):
@@ -125,7 +120,7 @@ def export_checkpoint(checkpoint, out, fmt: str = 'onnx', pose: bool = False, he
     networks.check_image_size(H, W)
     need, free = export_size(dn, pn if pose else None), free_bytes(out.parent)
     if need > free:
-        raise OSError(f"not enough disk space at {out.parent.absolute()} for the export: about {_mb(need)} needed, {_mb(free)} "
+        raise OSError(f"not enough disk space at {out.parent.absolute()} for the export: about {format_bytes(need)} needed, {format_bytes(free)} "
                       "free. Free some space or choose another --out")
     x = torch.rand(1, 3, H, W)
     networks.check_images(x, 'example image')

@@ -4,13 +4,14 @@
 
 # %% ../nbs/14_kitti.ipynb #9dab1a2e
 from __future__ import annotations
-import hashlib, json, os, re, shutil
+import hashlib, json, re, shutil
 from pathlib import Path
 import numpy as np
 import cv2
 import torch
 from torch.utils.data import Dataset
 from .data import read_calib_file, scale_intrinsics_np
+from .files import atomic_path
 
 # %% auto #0
 __all__ = ['SIDE_TO_CAM', 'OXTS_FIELDS', 'KITTI_ODOMETRY_FRAMES', 'read_raw_calib', 'raw_intrinsics', 'raw_image_size',
@@ -269,13 +270,11 @@ def export_gt_depths(root, split, out_path, annotated=False, annotated_root=None
             if date not in calibs: calibs[date] = read_raw_calib(Path(root) / date)
             depth = velodyne_to_depth(read_velodyne_bin(raw_file(root, folder, frame, side, 'velodyne')),
                                       calibs[date], cam=SIDE_TO_CAM[side], value=value, pixel_offset=pixel_offset)
-        tmp = parts / f'{n:06d}.tmp.npy'; np.save(tmp, depth.astype(np.float32)); os.replace(tmp, f)
+        with atomic_path(f, keep_suffix=True) as tmp: np.save(tmp, depth.astype(np.float32))
         if verbose and (n + 1) % 100 == 0: print(f'{n + 1}/{len(entries)}')
     arrays = {f'depth_{n:06d}': np.load(parts / f'{n:06d}.npy') for n in range(len(entries))}
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out_path.with_name(out_path.name + '.tmp')
-    with open(tmp, 'wb') as fh: np.savez_compressed(fh, __meta__=np.array(sig), **arrays)
-    os.replace(tmp, out_path); shutil.rmtree(parts)
+    with atomic_path(out_path) as tmp, open(tmp, 'wb') as fh: np.savez_compressed(fh, __meta__=np.array(sig), **arrays)
+    shutil.rmtree(parts)
     return out_path
 
 def load_gt_depths(path) -> list:
@@ -304,7 +303,7 @@ class AugmentedSnippets:
     draw_augmentation = OdometrySnippets.draw_augmentation
     set_epoch = OdometrySnippets.set_epoch
     def _init_aug(self, augment, seed, p_flip=0.5, p_jitter=0.5, jitter=(0.2, 0.2, 0.2, 0.1)):
-        if not (0 <= p_flip <= 1 and 0 <= p_jitter <= 1): raise ValueError(f"p_flip, p_jitter must be in [0, 1]")
+        if not (0 <= p_flip <= 1 and 0 <= p_jitter <= 1): raise ValueError(f"p_flip, p_jitter must be in [0, 1], got {p_flip}, {p_jitter}")
         self.augment, self.seed, self.epoch = bool(augment), int(seed), 0
         self.p_flip, self.p_jitter, self.jitter = float(p_flip), float(p_jitter), tuple(float(j) for j in jitter)
 

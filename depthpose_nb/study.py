@@ -4,7 +4,7 @@
 
 # %% ../nbs/21_study.ipynb #979dc65c
 from __future__ import annotations
-import html, math, platform, re, subprocess
+import html, math, platform, re
 from dataclasses import asdict
 from pathlib import Path
 import scipy.stats
@@ -12,6 +12,7 @@ import torch
 
 from . import training
 from .config import TrainConfig, smoke_config, validate
+from .files import git_commit
 from .training import step_plan
 
 # %% auto #0
@@ -110,11 +111,6 @@ def _inline_html(text: str) -> str:
 
 def environment() -> dict:
     "Helper: what produced the report: commit (with '+dirty' when the tree differs), torch, python, CPU threads, GPU."
-    root = Path(training.__file__).resolve().parents[1]
-    def git(*a):
-        try: return subprocess.run(['git', '-C', str(root), *a], capture_output=True, text=True, timeout=10).stdout.strip()
-        except (OSError, subprocess.SubprocessError): return ''
-    commit = git('rev-parse', '--short', 'HEAD') or 'unknown'
-    if git('status', '--porcelain', '--untracked-files=no'): commit += '+dirty'
+    commit = git_commit(Path(training.__file__).resolve().parents[1], dirty=True) or 'unknown'
     return dict(commit=commit, torch=torch.__version__, python=platform.python_version(), machine=platform.machine(),
                 cpu_threads=torch.get_num_threads(), gpu=torch.cuda.get_device_name(0) if torch.cuda.is_available() else None)
