@@ -8,12 +8,14 @@ import fractions, os, warnings
 from pathlib import Path
 import cv2
 import numpy as np
+import torch
 
 from .data import read_calib_file
+from .geometry import kitti_intrinsics
 
 # %% auto #0
-__all__ = ['IMAGE_EXTS', 'MAX_INPUT_PIXELS', 'KITTI_NORMALISED_K', 'NO_INTRINSICS', 'VIDEO_CODECS', 'NO_H264', 'list_inputs',
-           'iter_frames', 'read_intrinsics', 'colorize_depth', 'h264_available', 'VideoWriter']
+__all__ = ['IMAGE_EXTS', 'MAX_INPUT_PIXELS', 'NO_INTRINSICS', 'VIDEO_CODECS', 'NO_H264', 'list_inputs', 'iter_frames',
+           'read_intrinsics', 'colorize_depth', 'h264_available', 'VideoWriter']
 
 # %% ../nbs/31_media.ipynb #b81fd51b
 IMAGE_EXTS = ('.png', '.jpg', '.jpeg', '.bmp', '.tif', '.tiff', '.webp', '.ppm', '.pgm')
@@ -92,19 +94,16 @@ def iter_frames(source: dict):
     finally: cap.release()
 
 # %% ../nbs/31_media.ipynb #93d04f8b
-KITTI_NORMALISED_K = ((0.58, 0., 0.5), (0., 1.92, 0.5))      # monodepth2's KITTI intrinsics, in units of width / height
-
 NO_INTRINSICS = ("no --intrinsics: using KITTI's normalised intrinsics; depth and trajectory are relative (monocular: "
                  "known up to a scale)")
 
 def read_intrinsics(spec, width: int, height: int, warn: bool = True) -> tuple:
     """`(K (3,3) float64 in pixels of a width x height input, source)`: `spec` 'fx,fy,cx,cy', a KITTI calibration file
-    (`P2` or `P_rect_02`), or None for `KITTI_NORMALISED_K` scaled to the input (with the warning `NO_INTRINSICS`
-    unless `warn=False`)."""
+    (`P2` or `P_rect_02`), or None for KITTI's normalised intrinsics scaled to the input (`geometry.kitti_intrinsics`, with
+    the warning `NO_INTRINSICS` unless `warn=False`)."""
     if spec is None:
         if warn: warnings.warn(NO_INTRINSICS)
-        K = np.eye(3); K[:2] = np.array(KITTI_NORMALISED_K) * [[width], [height]]
-        return K, 'kitti-normalised'
+        return kitti_intrinsics(height, width, dtype=torch.float64).numpy(), 'kitti-normalised'
     if Path(spec).is_file():
         cal = read_calib_file(spec)
         P = next((cal[k] for k in ('P2', 'P_rect_02') if isinstance(cal.get(k), np.ndarray) and cal[k].size == 12), None)
