@@ -11,8 +11,8 @@ import torch.nn.functional as F
 # %% auto #0
 __all__ = ['CROP_FRACTIONS', 'METRIC_KEYS', 'KITTI_LENGTHS', 'eigen_crop_mask', 'resize_prediction', 'depth_metrics',
            'evaluate_depth', 'region_depth_metrics', 'pool_region_metrics', 'flip_post_process', 'relative_poses',
-           'accumulate_poses', 'snippet_ate', 'ate_snippets', 'split_snippet_errors', 'align_sim3', 'trajectory_error',
-           'kitti_odometry_errors']
+           'accumulate_poses', 'snippet_ate', 'ate_snippets', 'split_snippet_errors', 'align_sim3', 'align_positions',
+           'trajectory_error', 'kitti_odometry_errors']
 
 # %% ../nbs/06_evaluation.ipynb #e019971c
 def _np(x, name="array") -> np.ndarray:
@@ -187,14 +187,21 @@ def align_sim3(src, dst, with_scale: bool = True):
     s = float(np.trace(np.diag(D) @ S) / var) if with_scale else 1.
     return s, R, my - s * R @ mx
 
-def trajectory_error(gt_w, pred_w, with_scale: bool = True) -> dict:
-    "Helper: `(N,4,4)` GT and predicted cam-to-world -> dict(ate_rmse (m), scale) after Sim(3) (or SE(3)) alignment."
-    gt_w = _poses(gt_w, "gt_w"); pred_w = _poses(pred_w, "pred_w", len(gt_w))
-    g, p = gt_w[:, :3, 3], pred_w[:, :3, 3]
+def align_positions(gt_xyz, pred_xyz, with_scale: bool = True) -> tuple:
+    """Helper: `(N,3)` GT and predicted camera positions -> (the predicted ones after the Sim(3) (or SE(3)) alignment onto
+    the GT `(N,3)`, its scale): what `trajectory_error` scores and `viz.trajectory_figure` draws. A static prediction
+    collapses onto the GT mean (scale 0)."""
+    g, p = _np(gt_xyz, "gt_xyz"), _np(pred_xyz, "pred_xyz")
     if with_scale and np.mean(np.sum((p - p.mean(0)) ** 2, 1)) <= 1e-18:
         s, R, t = 0., np.eye(3), g.mean(0)       # a static prediction: the best similarity collapses it onto the GT mean
     else: s, R, t = align_sim3(p, g, with_scale)
-    return dict(ate_rmse=float(np.sqrt(np.mean(np.sum((s * p @ R.T + t - g) ** 2, 1)))), scale=s)
+    return s * p @ R.T + t, s
+
+def trajectory_error(gt_w, pred_w, with_scale: bool = True) -> dict:
+    "Helper: `(N,4,4)` GT and predicted cam-to-world -> dict(ate_rmse (m), scale) after Sim(3) (or SE(3)) alignment (`align_positions`)."
+    gt_w = _poses(gt_w, "gt_w"); pred_w = _poses(pred_w, "pred_w", len(gt_w))
+    g = gt_w[:, :3, 3]; aligned, s = align_positions(g, pred_w[:, :3, 3], with_scale)
+    return dict(ate_rmse=float(np.sqrt(np.mean(np.sum((aligned - g) ** 2, 1)))), scale=s)
 
 # %% ../nbs/06_evaluation.ipynb #b0d58225
 KITTI_LENGTHS = (100, 200, 300, 400, 500, 600, 700, 800)

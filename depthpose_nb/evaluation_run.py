@@ -18,10 +18,11 @@ from .protocols import (DATASETS, DEFAULT_CAPS, PHOTO_KEYS, PREPARE_HINTS, _eige
                                     _odometry_root, _sequence_names, _synthetic, eval_eigen_disparities, eval_make3d,
                                     eval_odometry, eval_pose_files, evaluate_sequences, resolve_eigen_files)
 from .tables import results_to_markdown
+from .viz import depth_figure
 
 # %% auto #0
-__all__ = ['PRED_FORMATS', 'check_dataset', 'check_save_pred', 'write_results', 'sample_inputs', 'prediction_figure',
-           'own_sequences', 'run_evaluation', 'score_predictions']
+__all__ = ['PRED_FORMATS', 'check_dataset', 'check_save_pred', 'write_results', 'snippet_samples', 'sample_inputs',
+           'prediction_figure', 'own_sequences', 'run_evaluation', 'score_predictions']
 
 # %% ../nbs/36_evaluation_run.ipynb #82093c7c
 def check_dataset(name: str) -> str:
@@ -72,19 +73,27 @@ def write_results(results: dict, out_dir) -> tuple:
     return j, m
 
 # %% ../nbs/36_evaluation_run.ipynb #155878bb
+def _pick(m: int, n: int) -> list:
+    "Helper: up to `n` evenly spaced indices of `m` items, first and last among them."
+    return sorted(set(np.linspace(0, m - 1, min(n, m)).round().astype(int).tolist()))
+
+def snippet_samples(ds, name: str, n: int = 3) -> list:
+    """Helper (figures): up to `n` evenly spaced target frames of the sequence dataset `ds` (`data.OdometrySnippets` of
+    one sequence, `name`): [dict(image (3,H,W) float32 [0,1], gt (h,w) float m or None, name)], as `prediction_figure` takes them."""
+    items = ((i, ds[i]) for i in _pick(len(ds), n))
+    return [dict(image=it['images'][0], gt=it['depth_gt'][0].numpy() if 'depth_gt' in it else None, name=f'{name}/{i:06d}')
+            for i, it in items]
+
 def sample_inputs(dataset, data_path, height, width, n: int = 3, sequences=None, split='eigen', gt_depths=None) -> list:
     """Helper (figures): up to `n` evenly spaced test inputs: [dict(image (3,H,W) float32 [0,1], gt (h,w) float m or None,
     name)] from the dataset's test set (the first test sequence for synthetic / kitti_odom)."""
     check_dataset(dataset)
-    pick = lambda m: sorted(set(np.linspace(0, m - 1, min(n, m)).round().astype(int).tolist()))
+    pick = lambda m: _pick(m, n)
     out = []
     if dataset in ('synthetic', 'kitti_odom'):
         root = _odometry_root(data_path) if dataset == 'kitti_odom' else Path(data_path)
         s = _sequence_names(root, sequences if sequences is not None or dataset == 'synthetic' else ('09', '10'))[0]
-        ds = OdometrySnippets(root, [s], height, width, frame_ids=(0,))
-        for i in pick(len(ds)):
-            it = ds[i]
-            out.append(dict(image=it['images'][0], gt=it['depth_gt'][0].numpy() if 'depth_gt' in it else None, name=f'{s}/{i:06d}'))
+        out = snippet_samples(OdometrySnippets(root, [s], height, width, frame_ids=(0,)), s, n)
     elif dataset == 'kitti':
         root, split_file, gt_file = resolve_eigen_files(data_path, split, gt_depths)
         entries = kitti.read_split(split_file); idx = pick(len(entries))
@@ -104,31 +113,16 @@ def sample_inputs(dataset, data_path, height, width, n: int = 3, sequences=None,
             out.append(dict(image=torch.from_numpy(np.ascontiguousarray(img.transpose(2, 0, 1))), gt=gt, name=stem))
     return out
 
-def prediction_figure(depth_net, samples: list, post_process: bool = False, depth_range=(0.1, 100.), device=None):
-    """Helper (figures): one row per sample of `sample_inputs`: input image | predicted inverse depth | GT inverse depth
-    (where there is GT; 0 = no GT shown black). Returns a matplotlib Figure."""
-    from matplotlib.figure import Figure
+def prediction_figure(depth_net, samples: list, post_process: bool = False, depth_range=(0.1, 100.), device=None, path=None):
+    """Helper (figures): `viz.depth_figure` of the network's depth for each sample of `sample_inputs` / `snippet_samples`:
+    input image | predicted inverse depth | GT inverse depth (where there is GT; no GT shown black), prediction and GT on
+    one colour scale per row. Returns the matplotlib Figure (saved as PNG to `path` when given)."""
     if not samples: raise ValueError("no samples to show")
     dev = _device_of(depth_net, device)
     with _EvalMode(depth_net):
         x = torch.stack([s['image'] for s in samples]).to(dev)
         depth = predict_depth_batch(depth_net, x, post_process, *depth_range)[:, 0].cpu().numpy()
-    ncol = 3 if any(s['gt'] is not None for s in samples) else 2
-    H, W = x.shape[-2:]
-    fig = Figure(figsize=(3.2 * ncol, len(samples) * max(1.2, 3.2 * H / W + 0.4)))
-    axes = fig.subplots(len(samples), ncol, squeeze=False)
-    for a, s, d in zip(axes, samples, depth):
-        inv = 1 / d; vmax = float(np.percentile(inv, 95))
-        a[0].imshow(s['image'].permute(1, 2, 0).cpu().numpy()); a[0].set_title(s['name'], fontsize=8)
-        a[1].imshow(inv, cmap='magma', vmax=vmax); a[1].set_title('predicted 1/depth', fontsize=8)
-        if ncol == 3:
-            if s['gt'] is not None:
-                g = np.asarray(s['gt'], dtype=np.float64)
-                a[2].imshow(np.where(g > 0, 1 / np.maximum(g, 1e-3), 0), cmap='magma', interpolation='nearest')
-            a[2].set_title('ground truth 1/depth', fontsize=8)
-        for ax in a: ax.axis('off')
-    fig.tight_layout()
-    return fig
+    return depth_figure([dict(s, depth=d) for s, d in zip(samples, depth)], path)
 
 # %% ../nbs/36_evaluation_run.ipynb #15445ea4
 def own_sequences(depth_net, pose_net, data_path, sequences=None, height: int = 192, width: int = 640, frames: int = 0,

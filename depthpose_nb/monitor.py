@@ -10,7 +10,7 @@ import numpy as np
 
 from .config import TrainConfig
 from .inference import predict_depth_batch
-from .media import colorize_depth
+from .viz import colorize_depth
 
 # %% auto #0
 __all__ = ['EPOCH_LINE_KEYS', 'progress_interval', 'RunMonitor', 'epoch_line']

@@ -12,27 +12,12 @@ from tqdm import tqdm
 
 from . import networks
 from .data import write_kitti_poses
-from .media import NO_H264, NO_INTRINSICS, VideoWriter, colorize_depth, h264_available, iter_frames, list_inputs, read_intrinsics
+from .media import NO_H264, NO_INTRINSICS, VideoWriter, h264_available, iter_frames, list_inputs, read_intrinsics
 from .predictor import Predictor
+from .viz import colorize_depth, trajectory_figure
 
 # %% auto #0
-__all__ = ['write_kitti_trajectory', 'trajectory_plot', 'output_names', 'predict', 'build_parser', 'main']
-
-# %% ../nbs/23_predict.ipynb #67b70df4
-def write_kitti_trajectory(path, poses):
-    """`(N, 4, 4)` camera-to-world poses -> KITTI's poses format: one line per frame, the top 3x4 rows, 12 numbers
-    (`data.write_kitti_poses`, the package's one KITTI pose writer, which `data.read_kitti_poses` reads back)."""
-    write_kitti_poses(path, poses)
-
-def trajectory_plot(poses, path, title=''):
-    "Top view (x, z) of camera positions `(N, 4, 4)` to the PNG `path`."
-    import matplotlib; matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    xyz = np.asarray(poses)[:, :3, 3]
-    fig, ax = plt.subplots(figsize=(5, 5), dpi=100)
-    ax.plot(xyz[:, 0], xyz[:, 2], '-o', ms=2); ax.plot(*xyz[0, [0, 2]], 'ks', label='first frame')
-    ax.set_xlabel('x'); ax.set_ylabel('z (forward)'); ax.axis('equal'); ax.grid(alpha=0.3); ax.legend(); ax.set_title(title, fontsize=9)
-    fig.tight_layout(); fig.savefig(path); plt.close(fig)
+__all__ = ['output_names', 'predict', 'build_parser', 'main']
 
 # %% ../nbs/23_predict.ipynb #613003f9
 def output_names(sources: list) -> list:
@@ -108,8 +93,8 @@ def predict(checkpoint, inputs, out_dir, height: int | None = None, width: int |
         if n == 0: raise ValueError(f"'{s['path']}': no frame could be read")
         entry['frames'] = n
         if seq and poses is not None and n >= 2:
-            write_kitti_trajectory(out / f"{s['name']}_trajectory.txt", poses)
-            trajectory_plot(poses, out / f"{s['name']}_trajectory.png", f"{s['name']}: camera path (network scale x {scale:g})")
+            write_kitti_poses(out / f"{s['name']}_trajectory.txt", poses)
+            trajectory_figure({f"{s['name']}: camera path (network scale x {scale:g})": dict(pred=poses)}, out / f"{s['name']}_trajectory.png")
             entry['files'] += [f"{s['name']}_trajectory.txt", f"{s['name']}_trajectory.png"]
         elif seq and model.pose_net is None: entry['note'] = 'no pose network in the checkpoint: no trajectory'
         rec['inputs'].append(entry)

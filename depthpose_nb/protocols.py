@@ -16,12 +16,13 @@ from .inference import _EvalMode, _device_of, predict_depth_batch, resize_depth
 from .data import (MissingDataError, OdometrySnippets, read_depth_png, read_image2_calib, read_kitti_poses,
                                read_mask_png, resize_image)
 from .exchange import camera2_relative, read_disparities, read_pose_predictions, write_disparities, write_pose_predictions
+from .viz import trajectory_figure
 
 # %% auto #0
 __all__ = ['DATASETS', 'DEFAULT_CAPS', 'PREPARE_HINTS', 'PHOTO_KEYS', 'MOVING_KEYS', 'POSE_KEYS', 'DEPTH_KEYS',
-           'resolve_eigen_files', 'eval_eigen', 'eval_eigen_disparities', 'pose_metrics', 'plot_trajectory',
-           'run_sequence', 'eval_odometry', 'eval_pose_files', 'pair_photometric_sums', 'photometric_test',
-           'evaluate_sequences', 'eval_synthetic', 'eval_make3d']
+           'resolve_eigen_files', 'eval_eigen', 'eval_eigen_disparities', 'pose_metrics', 'run_sequence',
+           'eval_odometry', 'eval_pose_files', 'pair_photometric_sums', 'photometric_test', 'evaluate_sequences',
+           'eval_synthetic', 'eval_make3d']
 
 # %% ../nbs/34_protocols.ipynb #6c33d7cf
 DATASETS = ('synthetic', 'kitti', 'kitti_odom', 'make3d', 'folder')
@@ -183,22 +184,6 @@ def pose_metrics(gt_w, pred_rel, align: str = 'scale', lengths=None, step: int |
     except ValueError: out.update(traj_ate=None, traj_scale=None)
     return out
 
-def plot_trajectory(gt_w, pred_rel, path=None, title: str = ''):
-    """Helper: bird's-eye (x-z) plot of the GT trajectory and the chained prediction after least-squares scale alignment
-    (both in the first camera's frame); saved as PNG to `path` when given. Returns the matplotlib Figure."""
-    from matplotlib.figure import Figure
-    gt_w = np.asarray(gt_w, dtype=np.float64)
-    g = (np.linalg.inv(gt_w[0]) @ gt_w)[:, :3, 3]; p = evaluation.accumulate_poses(pred_rel)[:, :3, 3]
-    den = np.sum(p ** 2); s = np.sum(g * p) / den if den > 0 else 1.
-    fig = Figure(figsize=(5, 4.5)); ax = fig.add_subplot(111)
-    ax.plot(g[:, 0], g[:, 2], 'k-', lw=2, label='ground truth')
-    ax.plot(s * p[:, 0], s * p[:, 2], 'r--', lw=1.5, label=f'prediction (x {s:.3g}, scale-aligned)')
-    ax.plot(g[:1, 0], g[:1, 2], 'ko'); ax.set_aspect('equal', adjustable='datalim')
-    ax.set_xlabel('x (m)'); ax.set_ylabel('z (m, forward)'); ax.legend(loc='best', fontsize=8); ax.set_title(title)
-    fig.tight_layout()
-    if path is not None: Path(path).parent.mkdir(parents=True, exist_ok=True); fig.savefig(path, dpi=100)
-    return fig
-
 # %% ../nbs/34_protocols.ipynb #67676cf4
 def _sequence_frames(ds, seq):
     "Helper: check that the (0, 1) snippets of one sequence are the consecutive pairs t = 0..N-2, in order."
@@ -266,7 +251,7 @@ def eval_odometry(pose_net, odom_root, sequences=('09', '10'), height: int = 192
         if pred_dir is not None: write_pose_predictions(pred_dir, s, rel, ds.info[s]['T_c_0'])
         if plot_dir is not None:
             f = Path(plot_dir) / f'trajectory_{s}.png'
-            plot_trajectory(gt_w, rel, f, f'sequence {s}'); res[s]['trajectory_plot'] = str(f)
+            trajectory_figure({f'sequence {s}': dict(gt=gt_w, pred=evaluation.accumulate_poses(rel))}, f); res[s]['trajectory_plot'] = str(f)
     return res
 
 # %% ../nbs/34_protocols.ipynb #d9d2aeea
@@ -295,7 +280,7 @@ def eval_pose_files(pred_dir, root, sequences=('09', '10'), align: str = 'scale'
         res[s] = pose_metrics(gt_w, rel, align, lengths, step)
         if plot_dir is not None:
             f = Path(plot_dir) / f'trajectory_{s}.png'
-            plot_trajectory(gt_w, rel, f, f'sequence {s}'); res[s]['trajectory_plot'] = str(f)
+            trajectory_figure({f'sequence {s}': dict(gt=gt_w, pred=evaluation.accumulate_poses(rel))}, f); res[s]['trajectory_plot'] = str(f)
     return res
 
 # %% ../nbs/34_protocols.ipynb #b6893445
@@ -419,7 +404,7 @@ def evaluate_sequences(depth_net, pose_net, tests: dict, depth_range=(0.1, 100.)
                          static_snippets=sp['static_snippets'])
             r['pred_traj'] = evaluation.accumulate_poses(rel)[:, :3, 3].tolist(); r['gt_traj'] = gt_w[:, :3, 3].tolist()
             if plot_dir is not None:
-                f = Path(plot_dir) / f'trajectory_{s}.png'; plot_trajectory(gt_w, rel, f, f'sequence {s}')
+                f = Path(plot_dir) / f'trajectory_{s}.png'; trajectory_figure({f'sequence {s}': dict(gt=gt_w, pred=evaluation.accumulate_poses(rel))}, f)
                 r['trajectory_plot'] = str(f)
         res[s] = r
     mean = _summarise(pooled) if pooled else {}
