@@ -10,13 +10,14 @@ from pathlib import Path
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 from . import config, evaluation, tables
+from .tables import fmt
 from .config import ABLATIONS, SMOKE, TrainConfig
 
 # %% auto #0
 __all__ = ['RUN_HINT', 'NOT_SETTINGS', 'SETTING_KEYS', 'TERM_COLUMNS', 'METRICS', 'METRIC_HEADERS', 'PAPER_HOURS_PER_EPOCH',
            'BENCH_COMMAND', 'TRAIN_NB_PARAMS', 'NO_EFFECT', 'EVAL_COMMAND', 'REPRODUCE', 'DISCLAIMER', 'repo_path',
            'read_json', 'find_runs', 'load_run', 'setting_of', 'select_runs', 'term_marks', 'relative_change',
-           'depth_of', 'paper_table3', 'table3_rows', 'fmt', 'fmt_pct', 'same_direction', 'table3_markdown',
+           'depth_of', 'paper_table3', 'table3_rows', 'fmt_pct', 'same_direction', 'table3_markdown',
            'relative_markdown', 'table2_rows', 'table2_markdown', 'load_bench', 'cost_rows', 'run_cost_rows',
            'cost_markdown', 'notebook_config', 'train_command', 'load_evals', 'eval_depth', 'eval_markdown',
            'abs_rel_figure', 'build_report', 'header_markdown', 'report_markdown', 'write_report']
@@ -147,10 +148,6 @@ def table3_rows(chosen: dict) -> list:
     return rows
 
 # %% ../nbs/20_report.ipynb #db658af4
-def fmt(v, nd=3) -> str:
-    "Helper: `v` with `nd` decimals; '–' for None or NaN."
-    return '–' if v is None or (isinstance(v, float) and math.isnan(v)) else f'{v:.{nd}f}'
-
 def fmt_pct(v) -> str:
     "Helper: a % change with sign and one decimal ('+1.2 %'); '–' for None."
     return '–' if v is None else f'{v:+.1f} %'

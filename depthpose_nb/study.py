@@ -16,8 +16,7 @@ from .files import git_commit
 from .training import step_plan
 
 # %% auto #0
-__all__ = ['STUDY_ROWS', 'PAPER_ROW', 'updates_per_network', 'row_config', 't975', 'mean_ci', 'markdown_table', 'per_round_text',
-           'environment']
+__all__ = ['STUDY_ROWS', 'PAPER_ROW', 'updates_per_network', 'row_config', 't975', 'mean_ci', 'per_round_text', 'environment']
 
 # %% ../nbs/21_study.ipynb #c05c93f1
 STUDY_ROWS = {             # name: the TrainConfig fields the row sets on top of the study's base settings
@@ -83,10 +82,6 @@ def _pm(m: dict, nd: int = 3) -> str:
     "Helper: 'mean ± half' (or 'mean' / '-')."
     if m is None or m.get('mean') is None: return '-'
     return f"{m['mean']:.{nd}f}" + (f" ± {m['half']:.{nd}f}" if m.get('half') is not None else '')
-
-def markdown_table(rows: list) -> str:
-    "Helper: a GitHub markdown table from a header row and body rows."
-    return '\n'.join(['| ' + ' | '.join(rows[0]) + ' |', '|' + '---|' * len(rows[0])] + ['| ' + ' | '.join(r) + ' |' for r in rows[1:]])
 
 def per_round_text(r: dict | None) -> str:
     "Helper: a ratio paired by round (`benchmarks/step_time.py`'s `ratio_per_round`: mean, half, n) as 'mean ± half (n rounds)', or '-'."

@@ -10,8 +10,8 @@ import numpy as np
 
 from . import ledger, numerics, stats
 from .data import atomic_write
-from .tables import PAPER_TABLES
-from .study import markdown_table, _html_table, _inline_html, _CSS as study_css
+from .tables import PAPER_TABLES, fmt, markdown_table
+from .study import _html_table, _inline_html, _CSS as study_css
 
 # %% auto #0
 __all__ = ['LOWER_IS_BETTER', 'NAMES', 'PAPER_ROW', 'value', 'paper_effect', 'compare', 'verdict', 'holm_verdicts', 'arm_summary',
@@ -182,10 +182,6 @@ def loss_share_figure(shares: dict, row: str) -> bytes | None:
     return _png(fig)
 
 # %% ../nbs/30_study_report.ipynb #1df787ce
-def _f(v, nd=3, signed=False):
-    if v is None: return '–'
-    return f'{v:+.{nd}f}' if signed else f'{v:.{nd}f}'
-
 def _ci(c: dict, nd=3) -> str:
     t = c['test']
     return '–' if t is None else f"{t['mean']:+.{nd}f} [{t['lo']:+.{nd}f}, {t['hi']:+.{nd}f}]"
@@ -229,8 +225,8 @@ def comparison_table(comps: list, holm_label: str) -> list:
         t, si = c['test'], c.get('sd_interval')
         rows.append([_label(c), f"{c['n']} / {c['planned']}", _ci(c, 4 if 'ate' in c['key'] else 3),
                      '–' if t is None else f"{t['sd']:.4f} [{si[0]:.4f}, {si[1]:.4f}]" if si else f"{t['sd']:.4f}",
-                     '–' if t is None else f"{t['p']:.3g}", _f(c.get('p_holm'), 3), c.get('verdict', '–'),
-                     _f(c.get('paper_delta'), 4, True), f"{_f(c.get('mde80'), 4)} / {_f(c.get('mde80_planned'), 4)}",
+                     '–' if t is None else f"{t['p']:.3g}", fmt(c.get('p_holm'), 3), c.get('verdict', '–'),
+                     fmt(c.get('paper_delta'), 4, True), f"{fmt(c.get('mde80'), 4)} / {fmt(c.get('mde80_planned'), 4)}",
                      str(c.get('pairs_for_paper') or ('–' if c.get('paper_delta') is None else '> 100,000'))])
     return rows
 

@@ -4,13 +4,15 @@
 
 # %% ../nbs/35_tables.ipynb #880c09f6
 from __future__ import annotations
+import math
 from pathlib import Path
 
 from . import evaluation
+from .config import TrainConfig, get_ablation, policy_of, resolve_device
 from .protocols import _cap_key
 
 # %% auto #0
-__all__ = ['PAPER_TABLES', 'TABLE_I_COLUMNS', 'results_to_markdown']
+__all__ = ['PAPER_TABLES', 'TABLE_I_COLUMNS', 'SUMMARY_KEYS', 'fmt', 'results_to_markdown', 'markdown_table', 'run_summary']
 
 # %% ../nbs/35_tables.ipynb #59df5d6e
 _T1 = [  # (cap, method, supervision, train data, abs_rel, sq_rel, rmse, rmse_log, a1, a2, a3): paper Table I
@@ -61,7 +63,10 @@ PAPER_TABLES = {
 # %% ../nbs/35_tables.ipynb #848f5b2d
 TABLE_I_COLUMNS = ('Abs Rel', 'Sq Rel', 'RMSE', 'RMSE log', 'δ < 1.25', 'δ < 1.25²', 'δ < 1.25³')
 
-def _f(v, nd=3): return '–' if v is None else f'{v:.{nd}f}'
+def fmt(v, nd: int = 3, signed: bool = False) -> str:
+    "Helper: the one number format of the tables: `v` with `nd` decimals (a sign with `signed`); '–' for None or NaN."
+    if v is None or (isinstance(v, float) and math.isnan(v)): return '–'
+    return f'{v:+.{nd}f}' if signed else f'{v:.{nd}f}'
 
 def _own(method): return method.startswith('Ours') or method.startswith('Monodepth2')
 
@@ -83,15 +88,15 @@ def _depth_markdown(results, paper_rows):
         if ds == 'kitti':
             for r in _pick([r for r in PAPER_TABLES['I'] if _cap_key(r['cap']) == cap], paper_rows):
                 out.append(f"| {r['method']} (paper) | {r['supervision']} | {r['data']} | "
-                           + ' | '.join(_f(r[k]) for k in evaluation.METRIC_KEYS) + ' |')
+                           + ' | '.join(fmt(r[k]) for k in evaluation.METRIC_KEYS) + ' |')
         train = meta.get('train_dataset') or '?'
         for s, per in results.get('depth_per_sequence', {}).items():
-            out.append(f'| this checkpoint, sequence {s} | M | {train} | ' + ' | '.join(_f(per[cap][k]) for k in evaluation.METRIC_KEYS) + ' |')
+            out.append(f'| this checkpoint, sequence {s} | M | {train} | ' + ' | '.join(fmt(per[cap][k]) for k in evaluation.METRIC_KEYS) + ' |')
         m = results['depth'][cap]
-        out.append(f'| {_ours_label(meta)} | M | {train} | ' + ' | '.join(_f(m[k]) for k in evaluation.METRIC_KEYS) + ' |')
+        out.append(f'| {_ours_label(meta)} | M | {train} | ' + ' | '.join(fmt(m[k]) for k in evaluation.METRIC_KEYS) + ' |')
     d0 = results['depth'][caps[0]]
-    notes = [f"{d0['num_images']} images; per-image median scaling (ratio median {_f(d0['ratio_median'])}, "
-             f"std {_f(d0['ratio_std'])}); valid GT in (0.001, cap) m" + ("; Garg crop" if ds == 'kitti' else "; no crop") + '.']
+    notes = [f"{d0['num_images']} images; per-image median scaling (ratio median {fmt(d0['ratio_median'])}, "
+             f"std {fmt(d0['ratio_std'])}); valid GT in (0.001, cap) m" + ("; Garg crop" if ds == 'kitti' else "; no crop") + '.']
     if ds != 'kitti': notes.append("The paper has no numbers on this benchmark (its Table I is KITTI Eigen).")
     return '\n'.join(out) + '\n\n' + ' '.join(notes)
 
@@ -102,19 +107,19 @@ def _pose_markdown(results, paper_rows):
     out = ['| Methods | ' + ' | '.join(f'Sequence {s}' for s in seqs) + ' | # frames |', '|---' * (len(seqs) + 2) + '|']
     if meta.get('dataset') == 'kitti_odom' and seqs == ['09', '10']:
         for r in _pick(PAPER_TABLES['II'], paper_rows):
-            out.append(f"| {r['method']} (paper) | {_f(r['seq09'][0])} ± {_f(r['seq09'][1])} | "
-                       f"{_f(r['seq10'][0])} ± {_f(r['seq10'][1])} | {r['frames']} |")
+            out.append(f"| {r['method']} (paper) | {fmt(r['seq09'][0])} ± {fmt(r['seq09'][1])} | "
+                       f"{fmt(r['seq10'][0])} ± {fmt(r['seq10'][1])} | {r['frames']} |")
     for L in (3, 5):
         if all(f'ate{L}_mean' in pose[s] for s in seqs):
-            out.append(f'| {_ours_label(meta)} | ' + ' | '.join(f"{_f(pose[s][f'ate{L}_mean'], 4)} ± {_f(pose[s][f'ate{L}_std'], 4)}"
+            out.append(f'| {_ours_label(meta)} | ' + ' | '.join(f"{fmt(pose[s][f'ate{L}_mean'], 4)} ± {fmt(pose[s][f'ate{L}_std'], 4)}"
                                                                   for s in seqs) + f' | {L} |')
     t = ['| Sequence | frames | GT path (m) | t_err (%) | r_err (°/100 m) | segments | segment lengths (m) | ATE (m, Sim(3), whole trajectory) |',
          '|---' * 8 + '|']
     for s in seqs:
         p = pose[s]; L = p['segment_lengths']
         lens = ', '.join(f'{x:g}' for x in L) if len(L) <= 8 and all(float(x).is_integer() for x in L) else f'{L[0]:.3g} … {L[-1]:.3g}'
-        t.append(f"| {s} | {p['num_frames']} | {_f(p['path_length'], 1)} | {_f(p['t_err'], 2)} | {_f(p['r_err'], 2)} | "
-                 f"{p['num_segments']} | {lens} | {_f(p['traj_ate'], 4)} |")
+        t.append(f"| {s} | {p['num_frames']} | {fmt(p['path_length'], 1)} | {fmt(p['t_err'], 2)} | {fmt(p['r_err'], 2)} | "
+                 f"{p['num_segments']} | {lens} | {fmt(p['traj_ate'], 4)} |")
     align = pose[seqs[0]]['align']
     note = (f"Snippet ATE in metres (mean ± std over all snippets; Table II protocol). t_err / r_err: KITTI devkit after "
             f"{'least-squares scale' if align == 'scale' else 'Sim(3)'} alignment (align='{align}'); segment lengths other "
@@ -124,8 +129,8 @@ def _pose_markdown(results, paper_rows):
 def _make3d_markdown(results):
     m, meta = results['make3d'], results.get('meta', {})
     return ('| Method | Abs Rel | Sq Rel | RMSE | log10 |\n|---|---|---|---|---|\n'
-            f"| {_ours_label(meta)} | {_f(m['abs_rel'])} | {_f(m['sq_rel'])} | {_f(m['rmse'])} | {_f(m['log10'])} |\n\n"
-            f"{m['num_images']} images, C1 protocol (GT < {_f(meta.get('max_depth', [70.])[0], 0)} m, central 21 rows, median "
+            f"| {_ours_label(meta)} | {fmt(m['abs_rel'])} | {fmt(m['sq_rel'])} | {fmt(m['rmse'])} | {fmt(m['log10'])} |\n\n"
+            f"{m['num_images']} images, C1 protocol (GT < {fmt(meta.get('max_depth', [70.])[0], 0)} m, central 21 rows, median "
             "scaling). The paper shows Make3D only qualitatively (Fig. 3): no paper numbers to compare with.")
 
 def results_to_markdown(results: dict, paper_rows: str = 'own') -> str:
@@ -141,7 +146,7 @@ def results_to_markdown(results: dict, paper_rows: str = 'own') -> str:
         what = (f"checkpoint `{meta.get('checkpoint', '?')}` (epoch {meta.get('epoch')}, step {meta.get('step')}, "
                 f"architecture {meta.get('architecture')}); {where}; input {meta.get('width')}x{meta.get('height')}; "
                 f"post-processing {'on' if meta.get('post_process') else 'off'}; device {meta.get('device')}")
-    head = ['# depthpose_nb evaluation', '', f"{what}; {_f(meta.get('seconds'), 1)} s.", '']
+    head = ['# depthpose_nb evaluation', '', f"{what}; {fmt(meta.get('seconds'), 1)} s.", '']
     parts = []
     if 'depth' in results: parts += ['## Depth (layout of Table I)', '', _depth_markdown(results, paper_rows), '']
     if 'pose' in results: parts += ['## Pose (layout of Table II)', '', _pose_markdown(results, paper_rows), '']
@@ -150,8 +155,33 @@ def results_to_markdown(results: dict, paper_rows: str = 'own') -> str:
         parts += ['## Your own sequences (no ground truth)', '', 'Photometric error (Eq. 4) of each frame against the next '
                   'one warped with the networks\' depth and pose, beside the unwarped next frame, on the same pixels.', '',
                   '| sequence | photometric | unwarped | pixels |', '|---|---|---|---|']
-        parts += [f"| {s} | {_f(v.get('photometric'), 4)} | {_f(v.get('photometric_identity'), 4)} | {v.get('photometric_pixels')} |"
+        parts += [f"| {s} | {fmt(v.get('photometric'), 4)} | {fmt(v.get('photometric_identity'), 4)} | {v.get('photometric_pixels')} |"
                   for s, v in results['photometric'].items()] + ['']
     if not parts:
         raise ValueError("results hold none of 'depth', 'pose', 'make3d', 'photometric'; pass the dict returned by run_evaluation")
     return '\n'.join(head + parts)
+
+# %% ../nbs/35_tables.ipynb #e72b3954
+def markdown_table(rows: list) -> str:
+    "Helper: a GitHub markdown table from a header row and body rows (lists of strings)."
+    return '\n'.join(['| ' + ' | '.join(rows[0]) + ' |', '|' + '---|' * len(rows[0])] + ['| ' + ' | '.join(r) + ' |' for r in rows[1:]])
+
+SUMMARY_KEYS = ('abs_rel', 'sq_rel', 'rmse', 'rmse_log', 'a1', 'a2', 'a3', 'ate3_mean', 'ate3_std', 'ate5_mean', 'ate5_std', 'traj_ate')
+
+def run_summary(run, cfg: TrainConfig, final: dict, wall: float) -> str:
+    """The main job's `summary.md` of the run folder `run` trained with `cfg`, `wall` seconds in this call: its settings,
+    then `final` (metrics.json's final test: {sequence: metrics, 'mean': pooled}) as a table, `SUMMARY_KEYS` with ground
+    truth, else the photometric test (photometric, photometric_identity, pixels)."""
+    seqs = [s for s in final if s != 'mean'] + ['mean']
+    if 'abs_rel' in final.get('mean', {}):
+        rows = [['sequence', *SUMMARY_KEYS]] + [[s, *(fmt(final[s].get(k), 4) for k in SUMMARY_KEYS)] for s in seqs]
+        what = (f"ablation `{cfg.ablation}` ({get_ablation(cfg.ablation).description}), policy `{policy_of(cfg)}`, {cfg.epochs} "
+                f"epochs at {cfg.width}x{cfg.height}, batch {cfg.batch_size}, device {resolve_device(cfg.device)}, wall time "
+                f"{wall:.0f} s (this call).")
+    else:
+        rows = [['sequence', 'photometric', 'photometric_identity', 'pixels']] + [
+            [s, fmt(final[s]['photometric'], 4), fmt(final[s]['photometric_identity'], 4), str(final[s]['photometric_pixels'])] for s in seqs]
+        what = (f"ablation `{cfg.ablation}` on your own sequences ({cfg.data_path}), {cfg.epochs} epochs at {cfg.width}x{cfg.height}, "
+                f"wall time {wall:.0f} s (this call). No ground truth: the photometric error of the warped next frame (the networks' "
+                "depth and pose) beside the unwarped one, on held-out sequences.")
+    return f"# Run `{run}`\n\n{what}\n\n{markdown_table(rows)}\n"
