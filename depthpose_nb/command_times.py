@@ -7,7 +7,7 @@ from __future__ import annotations
 import json, os, statistics, subprocess, tempfile, time
 from pathlib import Path
 
-from .download import format_bytes       # the package's one byte formatter (decimal units)
+from .files import format_bytes       # the package's one byte formatter (decimal units)
 
 # %% auto #0
 __all__ = ['CREATED', 'COMMANDS', 'README_ORDER', 'README_WHAT', 'du', 'git', 'time_targets', 'ledger_train', 'fmt_time',

@@ -14,6 +14,7 @@ from torch.utils.flop_counter import FlopCounterMode
 from . import training
 from .config import get_ablation, policy_of, validate
 from .data import OdometrySnippets
+from .files import git_commit
 from .study import mean_ci, per_round_text
 
 # %% auto #0
@@ -28,10 +29,8 @@ __all__ = ['FAMILIES', 'VIEWS', 'MONODEPTH2', 'this_command', 'command_record', 
 def this_command(script: str = 'benchmarks/short_runs.py') -> dict:
     """Helper: this call of `script`: `command` (the command line: `.venv/bin/python SCRIPT` and this process's arguments),
     `commit` (short, of the git checkout that holds the running script, `sys.argv[0]`; '' outside a git checkout)."""
-    try: rev = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True, text=True,
-                              cwd=Path(sys.argv[0]).resolve().parent).stdout.strip()
-    except OSError: rev = ''
-    return dict(command=' '.join(shlex.quote(x) for x in ['.venv/bin/python', script, *sys.argv[1:]]), commit=rev)
+    return dict(command=' '.join(shlex.quote(x) for x in ['.venv/bin/python', script, *sys.argv[1:]]),
+                commit=git_commit(Path(sys.argv[0]).resolve().parent))
 
 def command_record(c) -> dict:
     "Helper: a command record from a results file: a record, or an older file's Markdown string 'CMD` at commit `REV' (or 'CMD')."

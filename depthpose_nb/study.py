@@ -4,7 +4,7 @@
 
 # %% ../nbs/21_study.ipynb #979dc65c
 from __future__ import annotations
-import html, math, platform, re, subprocess
+import html, math, platform, re
 from dataclasses import asdict
 from pathlib import Path
 import scipy.stats
@@ -12,11 +12,11 @@ import torch
 
 from . import training
 from .config import TrainConfig, smoke_config, validate
+from .files import git_commit
 from .training import step_plan
 
 # %% auto #0
-__all__ = ['STUDY_ROWS', 'PAPER_ROW', 'updates_per_network', 'row_config', 't975', 'mean_ci', 'markdown_table', 'per_round_text',
-           'environment']
+__all__ = ['STUDY_ROWS', 'PAPER_ROW', 'updates_per_network', 'row_config', 't975', 'mean_ci', 'per_round_text', 'environment']
 
 # %% ../nbs/21_study.ipynb #c05c93f1
 STUDY_ROWS = {             # name: the TrainConfig fields the row sets on top of the study's base settings
@@ -83,10 +83,6 @@ def _pm(m: dict, nd: int = 3) -> str:
     if m is None or m.get('mean') is None: return '-'
     return f"{m['mean']:.{nd}f}" + (f" ± {m['half']:.{nd}f}" if m.get('half') is not None else '')
 
-def markdown_table(rows: list) -> str:
-    "Helper: a GitHub markdown table from a header row and body rows."
-    return '\n'.join(['| ' + ' | '.join(rows[0]) + ' |', '|' + '---|' * len(rows[0])] + ['| ' + ' | '.join(r) + ' |' for r in rows[1:]])
-
 def per_round_text(r: dict | None) -> str:
     "Helper: a ratio paired by round (`measure.ratio_per_round`: mean, half, n) as 'mean ± half (n rounds)', or '-'."
     if not r or r.get('mean') is None: return '-'
@@ -110,11 +106,6 @@ def _inline_html(text: str) -> str:
 
 def environment() -> dict:
     "Helper: what produced the report: commit (with '+dirty' when the tree differs), torch, python, CPU threads, GPU."
-    root = Path(training.__file__).resolve().parents[1]
-    def git(*a):
-        try: return subprocess.run(['git', '-C', str(root), *a], capture_output=True, text=True, timeout=10).stdout.strip()
-        except (OSError, subprocess.SubprocessError): return ''
-    commit = git('rev-parse', '--short', 'HEAD') or 'unknown'
-    if git('status', '--porcelain', '--untracked-files=no'): commit += '+dirty'
+    commit = git_commit(Path(training.__file__).resolve().parents[1], dirty=True) or 'unknown'
     return dict(commit=commit, torch=torch.__version__, python=platform.python_version(), machine=platform.machine(),
                 cpu_threads=torch.get_num_threads(), gpu=torch.cuda.get_device_name(0) if torch.cuda.is_available() else None)
