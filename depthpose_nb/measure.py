@@ -4,7 +4,7 @@
 
 # %% ../nbs/42_measure.ipynb #0cf32d8f
 from __future__ import annotations
-import ast, importlib, json, math, re, shlex, statistics, subprocess, sys, tempfile, time, types
+import ast, importlib, json, math, re, shlex, statistics, sys, tempfile, time, types
 from dataclasses import asdict
 from pathlib import Path
 import torch
