@@ -268,5 +268,5 @@ def test_make_synthetic_on_a_full_disk_is_one_line_before_it_writes(tmp_path):
     r = run_data_script('make_synthetic.py', ['--root', tmp_path / 'syn', '--height', '32', '--width', '96', '--frames', '3',
                                               '--train-sequences', '1', '--workers', '1'], tmp_path, prelude=full)
     assert r.returncode == 2 and is_one_error_line(r.stderr, 'make_synthetic.py'), (r.returncode, r.stderr)
-    for n in ('not enough disk space', str(tmp_path / 'syn'), 'its 9 missing frames (32 x 96) need about 0.1 MB, 20 kB free', '--root'): assert n in r.stderr, (n, r.stderr)
+    for n in ('not enough disk space', str(tmp_path / 'syn'), 'its 9 missing frames (32 x 96) need about 140.1 kB, 20.0 kB free', '--root'): assert n in r.stderr, (n, r.stderr)
     assert not list(tmp_path.iterdir())

@@ -16,6 +16,7 @@ import cv2
 from tqdm import tqdm
 from ..data import (
     atomic_write, write_calib, write_times, write_kitti_poses, write_frame, missing_frames, FRAME_DIRS, free_bytes)
+from ..files import format_bytes
 from .street import SceneConfig, make_trajectory
 from .scene import make_scene
 from .raycast import kitti_K
@@ -151,7 +152,6 @@ def frame_bytes(height, width) -> int:
     file-system blocks (measured on the default benchmark: 1500 frames of 640 x 192 take 456 MB of an ext4 disk)."""
     return int(2.4 * height * width) + 8192
 
-def _mb(n): return f"{n / 1e6:.1f} MB" if n >= 1e5 else f"{n / 1e3:.0f} kB"
 _ELSEWHERE = "Free some space there or render it elsewhere (data_path; data_scripts/make_synthetic.py --root)"
 
 def check_benchmark_space(root, n_frames, height, width, freed=0) -> None:
@@ -160,8 +160,8 @@ def check_benchmark_space(root, n_frames, height, width, freed=0) -> None:
     free, need = free_bytes(root) + freed, n_frames * frame_bytes(height, width)
     if need > free:
         raise OSError(f"not enough disk space at {Path(root).absolute()} for the synthetic benchmark: its {n_frames} missing "
-                      f"frames ({height} x {width}) need about {_mb(need)}, {_mb(free)} free"
-                      + (f" (with the {_mb(freed)} that overwrite deletes)" if freed else '')
+                      f"frames ({height} x {width}) need about {format_bytes(need)}, {format_bytes(free)} free"
+                      + (f" (with the {format_bytes(freed)} that overwrite deletes)" if freed else '')
                       + f". {_ELSEWHERE}; nothing was written.")
 
 def disk_full_message(root, specs, height, width) -> str:
@@ -174,8 +174,8 @@ def disk_full_message(root, specs, height, width) -> str:
     left = sum(len(missing_frames(root / 'sequences' / s['id'], s['frames'])) for s in specs)
     total = sum(s['frames'] for s in specs)
     return (f"no space left on the disk of {root.absolute()} while rendering the synthetic benchmark: {total - left} of "
-            f"{total} frames are written, the {left} missing ones need about {_mb(left * frame_bytes(height, width))}, "
-            f"{_mb(free_bytes(root))} free. {_ELSEWHERE}, then rerun: the frames written are kept and only the missing "
+            f"{total} frames are written, the {left} missing ones need about {format_bytes(left * frame_bytes(height, width))}, "
+            f"{format_bytes(free_bytes(root))} free. {_ELSEWHERE}, then rerun: the frames written are kept and only the missing "
             "ones are rendered.")
 
 def _tree_bytes(paths) -> int:
