@@ -16,8 +16,8 @@ from kornia.color import rgb_to_hsv, hsv_to_rgb
 __all__ = ['MAKE_HINT', 'FRAME_DIRS', 'MissingDataError', 'read_calib_file', 'read_kitti_poses', 'read_image', 'read_depth_png',
            'read_mask_png', 'resize_image', 'resize_nearest', 'scale_intrinsics_np', 'relative_pose', 'color_jitter',
            'flip_intrinsics', 'flip_pose', 'read_image2_calib', 'OdometrySnippets', 'write_kitti_poses', 'write_calib',
-           'write_times', 'atomic_write', 'free_bytes', 'write_frame', 'read_frame', 'missing_frames', 'seed_worker',
-           'make_loader']
+           'write_times', 'atomic_write', 'free_bytes', 'write_frame', 'read_frame', 'missing_frames',
+           'write_toy_sequence', 'seed_worker', 'make_loader']
 
 # %% ../nbs/04_data.ipynb #4afae8ea
 MAKE_HINT = ("generate the synthetic benchmark with `python data_scripts/make_synthetic.py --root ROOT`, "
@@ -356,6 +356,27 @@ def missing_frames(seq_dir, n_frames):
     seq_dir = Path(seq_dir)
     have = [set(os.listdir(seq_dir / d)) if (seq_dir / d).is_dir() else set() for d in FRAME_DIRS]
     return [i for i in range(n_frames) if not all(f'{i:06d}.png' in h for h in have)]
+
+# %% ../nbs/04_data.ipynb #4d64bda6
+def write_toy_sequence(root, seq: str = '00', n_frames: int = 6, height: int = 12, width: int = 32,
+                       K=((30., 0., 15.5), (0., 30., 5.5), (0., 0., 1.)), with_gt: bool = True) -> np.ndarray:
+    """Helper (tests): write a tiny sequence of known content under `root` (`sequences/SEQ/` through `write_frame`,
+    `write_calib`, `write_times`, and `poses/SEQ.txt`), `n_frames` frames of `height` x `width` with intrinsics `K` (pixels)
+    and, with `with_gt`, GT depth and the moving mask; returns its `(N,4,4)` camera-to-world poses T_w_cam."""
+    root = Path(root); sdir = root / 'sequences' / seq
+    write_calib(sdir / 'calib.txt', K)
+    write_times(sdir / 'times.txt', [0.1 * i for i in range(n_frames)])
+    v, u = np.mgrid[:height, :width]
+    Ts = []
+    for i in range(n_frames):
+        img = np.stack([np.full_like(u, 20 * i), 4 * u, 16 * v], -1).clip(0, 255).astype(np.uint8)
+        dep = 2. + i + u / 10.; dep[0] = 0
+        write_frame(sdir, i, img, dep if with_gt else None, (u < 3) if with_gt else None)
+        a = 0.02 * i; T = np.eye(4)
+        T[:3, :3] = [[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]; T[:3, 3] = [0.1 * i, 0., 0.5 * i]
+        Ts.append(T)
+    write_kitti_poses(root / 'poses' / f'{seq}.txt', np.stack(Ts))
+    return np.stack(Ts)
 
 # %% ../nbs/04_data.ipynb #04026f0d
 def seed_worker(worker_id: int):

@@ -122,14 +122,14 @@ def inputs(tmp_path_factory):
     """A small valid checkpoint (64x64) and a small PNG, shared by the cases; for depthpose-eval --pred, a KITTI Eigen
     fixture, a KITTI odometry fixture and prediction files: good.npy (3 maps, as the split), and bad ones."""
     import cv2, numpy as np
-    from depthpose_nb import checkpoint, config, fixtures
+    from depthpose_nb import checkpoint, config, eval_fixtures, fixtures
     from depthpose_nb.data import write_kitti_poses
     root = tmp_path_factory.mktemp('cli_inputs')
     cfg = config.validate(dict(height=64, width=64, progress=False))
     dn, pn = checkpoint.build_networks(checkpoint.architecture(cfg))
     ckpt = checkpoint.save_checkpoint(root / 'last.pt', cfg, dn, pn)
     img = root / 'frame.png'; cv2.imwrite(str(img), np.zeros((64, 64, 3), np.uint8))
-    eigen = fixtures.write_eigen_fixture(root / 'kitti')['root']
+    eigen = eval_fixtures.write_eigen_fixture(root / 'kitti')['root']
     gt_poses = fixtures.write_odometry_sequence(root / 'odom', '09', n_frames=5)
     pred = root / 'pred'; pred.mkdir()
     good = np.full((3, 16, 48), 0.5, np.float32)

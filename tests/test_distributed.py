@@ -4,7 +4,8 @@ message; a 2-process checkpoint resumes in 1 process at the same global step."""
 import json, os, signal, subprocess, sys, time
 from pathlib import Path
 import pytest, torch
-from depthpose_nb import fixtures, training
+from depthpose_nb import training
+from depthpose_nb.data import write_toy_sequence
 from depthpose_nb.checkpoint import read_checkpoint
 
 K = ((86., 0., 47.5), (0., 86., 31.5), (0., 0., 1.))
@@ -12,8 +13,8 @@ K = ((86., 0., 47.5), (0., 86., 31.5), (0., 0., 1.))
 @pytest.fixture(scope='module')
 def data(tmp_path_factory):
     root = tmp_path_factory.mktemp('ddp_data')
-    fixtures.write_toy_sequence(root, '00', n_frames=14, height=64, width=96, K=K)    # 12 snippets: 3 global batches of 4
-    fixtures.write_toy_sequence(root, '09', n_frames=6, height=64, width=96, K=K)
+    write_toy_sequence(root, '00', n_frames=14, height=64, width=96, K=K)    # 12 snippets: 3 global batches of 4
+    write_toy_sequence(root, '09', n_frames=6, height=64, width=96, K=K)
     return root
 
 def settings(data, out, **kw):

@@ -106,9 +106,9 @@ def test_small_ones(tmp_path, tmp_path_factory):
 
 
 def test_nan_in_calibration_or_poses_is_named(tmp_path):
-    from depthpose_nb import fixtures
+    from depthpose_nb.data import write_toy_sequence
     from depthpose_nb.data import OdometrySnippets
-    fixtures.write_toy_sequence(tmp_path, '00', n_frames=4)
+    write_toy_sequence(tmp_path, '00', n_frames=4)
     calib = tmp_path / 'sequences' / '00' / 'calib.txt'
     good = calib.read_text()
     calib.write_text(good.replace('3.000000000000e+01', 'nan', 1))
