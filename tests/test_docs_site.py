@@ -65,10 +65,10 @@ def test_a_page_from_the_nbdev_test_run(site):
 
 def test_the_index_page(tmp_path):
     "write_index links the notebook pages present, in reading order, and holds the README."
-    for stem in ('index', '09_epipolar', '01_geometry'): (tmp_path / f'{build_site.page_name(Path(stem))}.html').write_text('x')
+    for stem in ('index', '25_epipolar', '02_geometry'): (tmp_path / f'{build_site.page_name(Path(stem))}.html').write_text('x')
     index = build_site.write_index(tmp_path).read_text()
-    assert index.index('href="overview.html"') < index.index('href="01_geometry.html"') < index.index('href="09_epipolar.html"')
-    assert 'href="27_stats.html"' not in index and 'The two commands' in index    # the README is on the index page
+    assert index.index('href="overview.html"') < index.index('href="02_geometry.html"') < index.index('href="25_epipolar.html"')
+    assert 'href="48_stats.html"' not in index and 'The two commands' in index    # the README is on the index page
 
 
 def test_a_failing_notebook_fails_with_nbdev_tests_traceback(tmp_path, repo_root):

@@ -1,6 +1,6 @@
 """Fixture tests of depthpose_nb.kitti (real on-disk formats, built in tmp_path) and of the data scripts.
 
-The notebook nbs/14_kitti.ipynb has the detailed tests next to each function; this file checks the same facts through
+The notebook nbs/17_kitti.ipynb has the detailed tests next to each function; this file checks the same facts through
 the public API from outside the notebook, plus an offline end-to-end run of data_scripts/prepare_kitti_raw.py against
 a local HTTP server standing in for the KITTI mirror.
 """

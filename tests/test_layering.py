@@ -202,16 +202,15 @@ def later_imports(nbs: dict) -> dict:
 def test_the_notebook_order_check_sees_subpackage_modules(tmp_path):
     "Planted: a notebook of a subpackage module importing the module of a later notebook, and the package's own notebook."
     def nb(name, code): (tmp_path / name).write_text(json.dumps(dict(cells=[dict(cell_type='code', source=code)])))
-    nb('05_synthetic_1_textures.ipynb', '#| default_exp synthetic.textures\nfrom depthpose_nb.synthetic.render import render_frame')
-    nb('05_synthetic_6_render.ipynb', '#| default_exp synthetic.render\nfrom depthpose_nb.synthetic.textures import get_atlas')
-    nb('05_synthetic_8_package.ipynb', '#| default_exp synthetic.__init__\nfrom depthpose_nb.synthetic.render import kitti_K')
-    nb('12_losses.ipynb', '#| default_exp losses\nfrom depthpose_nb import synthetic')
+    nb('09_synthetic_textures.ipynb', '#| default_exp synthetic.textures\nfrom depthpose_nb.synthetic.render import render_frame')
+    nb('14_synthetic_render.ipynb', '#| default_exp synthetic.render\nfrom depthpose_nb.synthetic.textures import get_atlas')
+    nb('16_synthetic.ipynb', '#| default_exp synthetic.__init__\nfrom depthpose_nb.synthetic.render import kitti_K')
+    nb('27_losses.ipynb', '#| default_exp losses\nfrom depthpose_nb import synthetic')
     found = notebook_imports(tmp_path, ['losses', 'synthetic', 'synthetic.render', 'synthetic.textures'])
-    assert found['05_synthetic_8_package.ipynb'] == ('synthetic', {'synthetic.render'})
-    assert later_imports(found) == {'05_synthetic_1_textures.ipynb': ['synthetic.render']}
+    assert found['16_synthetic.ipynb'] == ('synthetic', {'synthetic.render'})
+    assert later_imports(found) == {'09_synthetic_textures.ipynb': ['synthetic.render']}
 
 
-@pytest.mark.xfail(strict=True, reason='the notebooks are not yet ordered by layer (issue "A house one can live in")')
 def test_notebooks_import_only_earlier_ones():
     later = later_imports(notebook_imports())
     assert not later, later
