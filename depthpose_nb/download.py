@@ -130,6 +130,7 @@ def _receive(r, part, mode, chunk_size, bar):
 class _FileError(Exception):
     "helper: an error of the local .part file (not of the network), carrying the OSError"
 
+# %% ../nbs/17_download.ipynb #cf6d5a76
 def download_file(url, dest, expected_size=None, sha256=None, require_size=True, retries=3, backoff=2.0,
                   chunk_size=1 << 20, timeout=60, progress=False, hint='') -> Path:
     """helper: download `url` to `dest`, resumable: data goes to `dest.part`, resumed with HTTP Range, renamed to `dest`
@@ -138,51 +139,14 @@ def download_file(url, dest, expected_size=None, sha256=None, require_size=True,
     cannot be reached, `unreachable`'s message with `hint`; a local file error (a full disk) at once, naming the file.
     `progress`: a tqdm bar (`_progress`) on stderr."""
     dest = Path(dest); part = dest.with_name(dest.name + '.part')
-    if dest.exists():
-        n = dest.stat().st_size
-        if expected_size is not None and n != expected_size:
-            raise DownloadError(f"{dest} exists with {n} bytes but {expected_size} are expected; delete it and rerun")
-        if sha256 and _sha256(dest) != sha256: raise DownloadError(f"{dest} exists but its SHA-256 differs; delete it")
-        return dest
+    if dest.exists(): return _existing_download(dest, expected_size, sha256)
     err = None
     for attempt in range(retries + 1):
         if attempt and backoff: time.sleep(min(backoff * 2 ** (attempt - 1), 60))
-        have = part.stat().st_size if part.exists() else 0
-        total = expected_size
-        try:
-            hdr = {'User-Agent': 'depthpose_nb-data-script', **({'Range': f'bytes={have}-'} if have else {})}
-            try: r = urllib.request.urlopen(urllib.request.Request(url, headers=hdr), timeout=timeout)
-            except urllib.error.HTTPError as e:
-                if e.code == 416 and have:                       # nothing after `have`: complete, or longer than the file
-                    m = re.match(r'bytes \*/(\d+)', e.headers.get('Content-Range') or '')
-                    if m and int(m.group(1)) == have and expected_size in (None, have): total = have; break
-                    part.unlink(); err = e; continue
-                if 400 <= e.code < 500: raise DownloadError(f"{url}: HTTP {e.code} {e.reason}") from None
-                raise
-            with r:
-                if have and r.status == 206:
-                    cr = r.headers.get('Content-Range') or ''
-                    m = re.match(r'bytes (\d+)-(\d+)/(\d+|\*)', cr)
-                    if not m or int(m.group(1)) != have:
-                        raise DownloadError(f"{url}: asked to resume at byte {have}, the server sent Content-Range {cr!r}")
-                    srv_total, mode = (int(m.group(3)) if m.group(3) != '*' else None), 'ab'
-                else:                                            # 200: the whole file (fresh start or Range ignored)
-                    cl = r.headers.get('Content-Length')
-                    srv_total, mode, have = (int(cl) if cl is not None else None), 'wb', 0
-                if srv_total is not None:
-                    if expected_size is not None and srv_total != expected_size:
-                        raise DownloadError(f"{url}: the server announces {srv_total} bytes, {expected_size} expected")
-                    total = srv_total
-                with _progress(total, have, dest.name, progress) as bar: _receive(r, part, mode, chunk_size, bar)
-        except DownloadError: raise
-        except _FileError as e:
-            n = part.stat().st_size if part.exists() else 0
-            raise DownloadError(f"cannot write {part}: {e.args[0]} ({format_bytes(free_bytes(part))} free there). The partial "
-                                f"file ({format_bytes(n)}) is kept: free some space (or choose another --out), then rerun "
-                                "to resume.") from None
-        except (urllib.error.URLError, http.client.HTTPException, OSError) as e:
-            err = e; continue
-        n = part.stat().st_size
+        outcome, value = _attempt(url, dest, part, expected_size, chunk_size, timeout, progress)
+        if outcome == 'complete': break
+        if outcome == 'retry': err = value; continue
+        total, n = value, part.stat().st_size
         if total is None:
             if require_size:
                 raise DownloadError(f"{url}: the server sent no length and no expected_size is known, so a complete file "
@@ -192,16 +156,72 @@ def download_file(url, dest, expected_size=None, sha256=None, require_size=True,
         if n > total: part.unlink()
         err = DownloadError(f"received {n} of {total} bytes")
     else:
-        kept = (f" The partial file {part.name} ({format_bytes(part.stat().st_size)}) is kept: rerun to resume."
-                if part.exists() else '')
-        if isinstance(err, DownloadError):                   # the server sent less than it announced, each time
-            raise DownloadError(f"download of {url} failed after {retries + 1} attempt(s): {err}.{kept}")
-        raise DownloadError(f"{unreachable(url, err, hint, retries + 1)}{kept}")
+        raise _download_failed(url, part, err, hint, retries + 1)
     if sha256 and _sha256(part) != sha256:
         bad = part.with_name(part.name + '.bad'); os.replace(part, bad)
         raise DownloadError(f"{url}: SHA-256 mismatch; the file was moved to {bad}")
     os.replace(part, dest)
     return dest
+
+def _existing_download(dest: Path, expected_size=None, sha256=None) -> Path:
+    "helper: `dest`, a finished download, after checking it against `expected_size` and `sha256` when given."
+    n = dest.stat().st_size
+    if expected_size is not None and n != expected_size:
+        raise DownloadError(f"{dest} exists with {n} bytes but {expected_size} are expected; delete it and rerun")
+    if sha256 and _sha256(dest) != sha256: raise DownloadError(f"{dest} exists but its SHA-256 differs; delete it")
+    return dest
+
+def _attempt(url, dest: Path, part: Path, expected_size, chunk_size, timeout, progress) -> tuple:
+    """helper: one attempt of `download_file` (see above): `('complete', None)`, `('retry', the error)` or
+    `('received', the length part should have, None if unknown)`; a DownloadError where no retry can help."""
+    have = part.stat().st_size if part.exists() else 0
+    try:
+        hdr = {'User-Agent': 'depthpose_nb-data-script', **({'Range': f'bytes={have}-'} if have else {})}
+        try: r = urllib.request.urlopen(urllib.request.Request(url, headers=hdr), timeout=timeout)
+        except urllib.error.HTTPError as e:
+            if e.code == 416 and have:                       # nothing after `have`: complete, or longer than the file
+                m = re.match(r'bytes \*/(\d+)', e.headers.get('Content-Range') or '')
+                if m and int(m.group(1)) == have and expected_size in (None, have): return 'complete', None
+                part.unlink(); return 'retry', e
+            if 400 <= e.code < 500: raise DownloadError(f"{url}: HTTP {e.code} {e.reason}") from None
+            raise
+        with r:
+            total, mode, have = _response_total(r, url, have, expected_size)
+            with _progress(total, have, dest.name, progress) as bar: _receive(r, part, mode, chunk_size, bar)
+    except DownloadError: raise
+    except _FileError as e:
+        n = part.stat().st_size if part.exists() else 0
+        raise DownloadError(f"cannot write {part}: {e.args[0]} ({format_bytes(free_bytes(part))} free there). The partial "
+                            f"file ({format_bytes(n)}) is kept: free some space (or choose another --out), then rerun "
+                            "to resume.") from None
+    except (urllib.error.URLError, http.client.HTTPException, OSError) as e:
+        return 'retry', e
+    return 'received', total
+
+def _response_total(r, url, have: int, expected_size=None) -> tuple:
+    """helper: `(length, mode, bytes kept)` for response `r` to a request from byte `have`: a 206 whose Content-Range starts
+    at `have` appends (`'ab'`, `have` kept), a 200 writes the whole file anew (`'wb'`, 0 kept); the length is the one the
+    server announces (which must be `expected_size` when that is given), else `expected_size`."""
+    if have and r.status == 206:
+        cr = r.headers.get('Content-Range') or ''
+        m = re.match(r'bytes (\d+)-(\d+)/(\d+|\*)', cr)
+        if not m or int(m.group(1)) != have:
+            raise DownloadError(f"{url}: asked to resume at byte {have}, the server sent Content-Range {cr!r}")
+        srv_total, mode = (int(m.group(3)) if m.group(3) != '*' else None), 'ab'
+    else:                                            # 200: the whole file (fresh start or Range ignored)
+        cl = r.headers.get('Content-Length')
+        srv_total, mode, have = (int(cl) if cl is not None else None), 'wb', 0
+    if srv_total is not None and expected_size is not None and srv_total != expected_size:
+        raise DownloadError(f"{url}: the server announces {srv_total} bytes, {expected_size} expected")
+    return (expected_size if srv_total is None else srv_total), mode, have
+
+def _download_failed(url, part: Path, err, hint: str, attempts: int) -> DownloadError:
+    "helper: the error after `attempts` failed attempts whose last error was `err`; it says whether the `.part` is kept."
+    kept = (f" The partial file {part.name} ({format_bytes(part.stat().st_size)}) is kept: rerun to resume."
+            if part.exists() else '')
+    if isinstance(err, DownloadError):                   # the server sent less than it announced, each time
+        return DownloadError(f"download of {url} failed after {attempts} attempt(s): {err}.{kept}")
+    return DownloadError(f"{unreachable(url, err, hint, attempts)}{kept}")
 
 # %% ../nbs/17_download.ipynb #20950231
 SHA256_MANIFEST = 'SHA256SUMS'

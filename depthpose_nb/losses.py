@@ -173,11 +173,55 @@ def compute_terms(batch: dict, depth_net, pose_net, spec: LossSpec, generator=No
     (auto-mask), `motion_depth_stats` of the scale-0 target depth and the poses, and, with ICP, 'icp_valid_frac'.
     The scale-0 re-projection (`reprojection`) is computed once and read by the warp, L_3D and E; E's pairs are p_s'
     (`spec.epipolar_pairs='reprojection'`) or ICP's p_s'' with the gradient of p_s' ('icp'). A NaN or inf in K, the
-    depth, the poses or p_s' is a `DivergenceError` (`check_finite`) before any image is sampled."""
+    depth, the poses or p_s' is a `DivergenceError` (`check_finite`) before any image is sampled.
+    The parts, in this order: `_forward`, `_photometric_terms`, `_source_depth`, L_3D, `_icp_pairs`, `_ep_term`,
+    `_matrix_terms`."""
+    fw = _forward(batch, depth_net, pose_net, spec)
+    terms = _photometric_terms(fw, spec, generator)
+    depth_s = _source_depth(fw, spec) if spec.needs_source_depth else None
+    if spec.l3d is not None:
+        terms['l3d'] = consistency3d.structural_consistency_loss(fw.depths[0], depth_s, fw.Ts, fw.K, fw.inv_K, form=spec.l3d,
+                                                                 norm=spec.l3d_norm, mask=fw.mask0,
+                                                                 reprojected=(fw.rep['pix'], fw.rep['z']))[0]
+    corr = _icp_pairs(fw, depth_s, spec) if spec.needs_icp else None
+    if spec.ep: terms.update(_ep_term(fw, corr, spec))
+    if spec.needs_epipolar_matrix: terms.update(_matrix_terms(fw, corr, spec, generator))
+    return terms
+
+# %% ../nbs/12_losses.ipynb #adb57a80
+@dataclass(eq=False)
+class _Forward:
+    """Helper: one batch through the networks, what the parts of `compute_terms` read. `target (B,3,H,W)`, `sources
+    (B,S,3,H,W)` (raw images), `imgs_aug (B,F,3,H,W)`, `K`/`inv_K (B,3,3)`, `depth_net` (under the run's autocast, for the
+    source depths), `disps`/`depths` (per scale, target), `Ts (B,S,4,4)` T_{t->s}, `rep` (`reprojection` at scale 0); the
+    flattened `(B*S, ...)` intrinsics `Kr`/`iKr`, poses `Tf` and sources `src_f`; set by `_photometric_terms`: the
+    scale-0 auto-mask `mask0 (B,1,H,W)` and in-image mask `inb0 (B*S,1,H,W)`."""
+    target: torch.Tensor
+    sources: torch.Tensor
+    imgs_aug: torch.Tensor
+    K: torch.Tensor
+    inv_K: torch.Tensor
+    depth_net: object
+    disps: list
+    depths: list
+    Ts: torch.Tensor
+    rep: dict
+    mask0: torch.Tensor | None = None
+    inb0: torch.Tensor | None = None
+
+    def __post_init__(self):
+        self.B, self.S, _, self.H, self.W = self.sources.shape
+        self.Kr = self.flat(self.K[:, None].expand(self.B, self.S, 3, 3))
+        self.iKr = self.flat(self.inv_K[:, None].expand(self.B, self.S, 3, 3))
+        self.Tf, self.src_f = self.flat(self.Ts), self.flat(self.sources)
+
+    def flat(self, x): return x.reshape(self.B * self.S, *x.shape[2:])        # (B,S,...) -> (B*S,...)
+
+def _forward(batch: dict, depth_net, pose_net, spec: LossSpec) -> _Forward:
+    "Helper: the networks on `batch` under `spec.precision`, the scale-0 re-projection, all checked finite (see above)."
     imgs, imgs_aug = batch['images'], batch['images_aug']
     K, inv_K = batch['K'], batch['inv_K']
     B, Fn, _, H, W = imgs.shape
-    S = Fn - 1
     target, sources = imgs[:, 0], imgs[:, 1:]
     amp = AUTOCAST_DTYPES[spec.precision]
     depth_net, pose_net = _Autocast(depth_net, amp, imgs.device.type), _Autocast(pose_net, amp, imgs.device.type)
@@ -188,55 +232,63 @@ def compute_terms(batch: dict, depth_net, pose_net, spec: LossSpec, generator=No
     check_finite({'intrinsics K (the batch K, inv_K)': torch.cat([K, inv_K], 1),   # before any image is sampled
                   'depth (the depth network output)': torch.cat(depths, 1),
                   'poses T_{t->s} (the pose network output)': Ts, "sampling coordinates p_s' (Eq. 2)": rep['pix']}, B)
-    flat = lambda x: x.reshape(B * S, *x.shape[2:])
-    Kr, iKr = flat(K[:, None].expand(B, S, 3, 3)), flat(inv_K[:, None].expand(B, S, 3, 3))
-    Tf, src_f = flat(Ts), flat(sources)
-    terms, ph, smooth = {}, 0., 0.
+    return _Forward(target, sources, imgs_aug, K, inv_K, depth_net, disps, depths, Ts, rep)
+
+def _photometric_terms(fw: _Forward, spec: LossSpec, generator=None) -> dict:
+    "Helper: ph (Eq. 3), smooth (Eq. 5), mask_frac and `motion_depth_stats`; sets `fw.mask0`, `fw.inb0` (see above)."
+    B, S, H, W, target, sources = fw.B, fw.S, fw.H, fw.W, fw.target, fw.sources
+    ph, smooth = 0., 0.
     ident = photometric.identity_errors(target, sources)                     # the auto-mask's, the same at every scale
-    for k, (disp, depth) in enumerate(zip(disps, depths)):
+    for k, (disp, depth) in enumerate(zip(fw.disps, fw.depths)):
         if k == 0:
-            warped, inb0 = geometry.sample_image(src_f, flat(rep['pix']))      # inb0: p_s' inside the source image
-            valid = inb0 * flat(rep['in_front'])
+            warped, fw.inb0 = geometry.sample_image(fw.src_f, fw.flat(fw.rep['pix']))   # inb0: p_s' inside the source image
+            valid = fw.inb0 * fw.flat(fw.rep['in_front'])
         else:
-            warped, valid = geometry.warp_image(src_f, flat(depth[:, None].expand(B, S, 1, H, W)), Tf, Kr, iKr)
+            warped, valid = geometry.warp_image(fw.src_f, fw.flat(depth[:, None].expand(B, S, 1, H, W)), fw.Tf, fw.Kr, fw.iKr)
         loss_k, _, mask_k = photometric.photometric_loss(target, warped.reshape(B, S, 3, H, W), sources,
                                                          automask=spec.automask, generator=generator,
                                                          valid=valid.reshape(B, S, 1, H, W), identity=ident)
-        ph = ph + loss_k / len(disps)
+        ph = ph + loss_k / len(fw.disps)
         img_k = target if disp.shape[-2:] == (H, W) else F.interpolate(target, disp.shape[-2:], mode='area')
-        smooth = smooth + photometric.edge_aware_smoothness(disp, img_k) / 2 ** k / len(disps)
-        if k == 0: mask0 = mask_k
-    terms.update(ph=ph, smooth=smooth, mask_frac=mask0.mean().detach(), **motion_depth_stats(depths[0], Ts))
-    depth_t = depths[0]
-    if spec.needs_source_depth:
-        grad = spec.source_depth_grad and spec.l3d is not None and torch.is_grad_enabled()   # ICP only sees detached depth
-        with torch.enable_grad() if grad else torch.no_grad():
-            d_src = depth_net(network_input(flat(imgs_aug[:, 1:])))[0]
-            depth_s = photometric.disp_to_depth(d_src, spec.min_depth, spec.max_depth)[1].reshape(B, S, 1, H, W)
-    if spec.l3d is not None:
-        terms['l3d'] = consistency3d.structural_consistency_loss(depth_t, depth_s, Ts, K, inv_K, form=spec.l3d,
-                                                                 norm=spec.l3d_norm, mask=mask0,
-                                                                 reprojected=(rep['pix'], rep['z']))[0]
-    if spec.needs_icp:
-        with torch.no_grad():
-            corr = icp.icp_correspondences(flat(depth_t.detach()[:, None].expand(B, S, 1, H, W)), flat(depth_s.detach()),
-                                           Tf.detach(), Kr, iKr, iters=spec.icp_iters, radius=spec.icp_radius,
-                                           subsample=spec.icp_subsample)
-    if spec.ep:
-        pix_icp = corr['pix_s'].reshape(B, S, 2, H, W)
-        valid_icp = corr['valid'].reshape(B, S, 1, H, W) * mask0[:, None]
-        terms['ep'] = epipolar.epipolar_loss(Ts, K, pix_icp, valid_icp, kind=spec.ep_kind)[0]
-        terms['icp_valid_frac'] = valid_icp.mean().detach()
-    if spec.needs_epipolar_matrix:
-        pix_e = flat(rep['pix'])
-        ok = inb0 * (flat(rep['z']) > 1e-3).float() * flat(mask0[:, None].expand(B, S, 1, H, W))
-        if spec.epipolar_pairs == 'icp':                  # the value of p_s'' (Eq. 9), the gradient of p_s' (09_epipolar, 6.)
-            pix_e = pix_e + (corr['pix_s'] - pix_e).detach()
-            ok = ok * corr['valid']
-        grid = geometry.pixel_grid(H, W, device=imgs.device).expand(B * S, 2, H, W)
-        E = epipolar.epipolar_matrix(grid, pix_e, ok, num_samples=spec.lowrank_samples or None, generator=generator)
-        if spec.lr: terms['lr'] = epipolar.low_rank_loss(E)
-        if spec.sub: terms['sub'] = epipolar.subspace_loss(E, lam=spec.sub_lambda)
+        smooth = smooth + photometric.edge_aware_smoothness(disp, img_k) / 2 ** k / len(fw.disps)
+        if k == 0: fw.mask0 = mask_k
+    return dict(ph=ph, smooth=smooth, mask_frac=fw.mask0.mean().detach(), **motion_depth_stats(fw.depths[0], fw.Ts))
+
+def _source_depth(fw: _Forward, spec: LossSpec) -> torch.Tensor:
+    "Helper: the scale-0 depth `(B,S,1,H,W)` of the source frames; a gradient only for L_3D with `source_depth_grad`."
+    grad = spec.source_depth_grad and spec.l3d is not None and torch.is_grad_enabled()   # ICP only sees detached depth
+    with torch.enable_grad() if grad else torch.no_grad():
+        d_src = fw.depth_net(network_input(fw.flat(fw.imgs_aug[:, 1:])))[0]
+        return photometric.disp_to_depth(d_src, spec.min_depth, spec.max_depth)[1].reshape(fw.B, fw.S, 1, fw.H, fw.W)
+
+def _icp_pairs(fw: _Forward, depth_s: torch.Tensor, spec: LossSpec) -> dict:
+    "Helper: ICP's correspondences (`icp.icp_correspondences`, Eq. 7-9) of the target and source depths, without gradient."
+    with torch.no_grad():
+        return icp.icp_correspondences(fw.flat(fw.depths[0].detach()[:, None].expand(fw.B, fw.S, 1, fw.H, fw.W)),
+                                       fw.flat(depth_s.detach()), fw.Tf.detach(), fw.Kr, fw.iKr, iters=spec.icp_iters,
+                                       radius=spec.icp_radius, subsample=spec.icp_subsample)
+
+def _ep_term(fw: _Forward, corr: dict, spec: LossSpec) -> dict:
+    "Helper: ep (Eq. 14) on ICP's pairs inside the auto-mask, and the fraction of them kept, 'icp_valid_frac'."
+    B, S, H, W = fw.B, fw.S, fw.H, fw.W
+    pix_icp = corr['pix_s'].reshape(B, S, 2, H, W)
+    valid_icp = corr['valid'].reshape(B, S, 1, H, W) * fw.mask0[:, None]
+    return dict(ep=epipolar.epipolar_loss(fw.Ts, fw.K, pix_icp, valid_icp, kind=spec.ep_kind)[0],
+                icp_valid_frac=valid_icp.mean().detach())
+
+def _matrix_terms(fw: _Forward, corr: dict | None, spec: LossSpec, generator=None) -> dict:
+    "Helper: E of Eq. (11) on the pairs p_t, p_s' (or ICP's p_s'', `epipolar_pairs='icp'`) and the spec's lr (Eq. 12), sub (13)."
+    B, S, H, W = fw.B, fw.S, fw.H, fw.W
+    pix_e = fw.flat(fw.rep['pix'])
+    ok = fw.inb0 * (fw.flat(fw.rep['z']) > 1e-3).float() * fw.flat(fw.mask0[:, None].expand(B, S, 1, H, W))
+    if spec.epipolar_pairs == 'icp':                  # the value of p_s'' (Eq. 9), the gradient of p_s' (09_epipolar, 6.)
+        pix_e = pix_e + (corr['pix_s'] - pix_e).detach()
+        ok = ok * corr['valid']
+    grid = geometry.pixel_grid(H, W, device=fw.target.device).expand(B * S, 2, H, W)
+    E = epipolar.epipolar_matrix(grid, pix_e, ok, num_samples=spec.lowrank_samples or None, generator=generator)
+    terms = {}
+    if spec.lr: terms['lr'] = epipolar.low_rank_loss(E)
+    if spec.sub: terms['sub'] = epipolar.subspace_loss(E, lam=spec.sub_lambda)
     return terms
 
 # %% ../nbs/12_losses.ipynb #fb8cd850

@@ -385,58 +385,15 @@ def evaluate_sequences(depth_net, pose_net, tests: dict, depth_range=(0.1, 100.)
     With `plot_dir`, a top-view trajectory plot per sequence (`trajectory_plot`: its path); with `pred_dir`, the predicted
     trajectory of each sequence tested as a KITTI pose file `pred_dir/SEQUENCE.txt` (`write_pose_predictions`).
     A sequence without ground-truth poses (`has_poses` False: your own videos, `25_folder`) gets what needs no ground
-    truth: `pred_traj` and `photometric_test`'s PHOTO_KEYS (in 'mean' pooled over pixels)."""
-    res, pooled, regions = {}, [], {s: dict(moving=[], static=[]) for s in tests}
+    truth: `pred_traj` and `photometric_test`'s PHOTO_KEYS (in 'mean' pooled over pixels).
+    The parts: `_evaluate_sequence` for each sequence (`_depth_per_frame`, `_sequence_pose`), then `_pool_sequences`."""
+    res, pooled, regions = {}, [], {}
     for s, ds in tests.items():
-        _sequence_frames(ds, s)
-        n = min(len(ds), frames) if frames else len(ds)
-        depths, rel = run_sequence(depth_net if ds.has_depth else None, pose_net, ds, post_process, depth_range, batch_size,
-                                   device, num_workers, progress, f'test {s}', max_frames=n)
-        r, masks = {}, _moving_masks(ds, s, n + 1)
-        if rel is not None and pred_dir is not None: write_pose_predictions(pred_dir, s, rel, ds.info[s]['T_c_0'])
-        if depths:
-            per = []
-            for t, d in enumerate(depths):
-                gt = read_depth_png(ds.info[s]['dir'] / 'depth_2' / f'{t:06d}.png')
-                pred = resize_depth(d, *gt.shape)
-                per.append(evaluation.depth_metrics(gt, pred, min_depth=min_depth, max_depth=max_depth))
-                if masks is not None:
-                    for name, region in (('moving', masks[t]), ('static', ~masks[t])):
-                        regions[s][name].append(evaluation.region_depth_metrics(gt, pred, region, per[-1][1], min_depth, max_depth))
-            r.update(_summarise(per)); pooled += per
-            if masks is not None: r.update(_region_keys(regions[s]))
-        if rel is not None and not getattr(ds, 'has_poses', True):        # no ground truth: what needs none
-            r['pred_traj'] = evaluation.accumulate_poses(rel)[:, :3, 3].tolist()
-            if depth_net is not None:
-                r.update(photometric_test(depth_net, pose_net, ds, depth_range, batch_size, device, num_workers, n, rel))
-        elif rel is not None:
-            gt_w = _gt_cam_poses(ds, s)[:n + 1]
-            r.update(pose_metrics(gt_w, rel, align, lengths, step))
-            if masks is not None and len(gt_w) >= 5:
-                errs = evaluation.ate_snippets(gt_w, rel, 5, return_all=True)[2]
-                sp = evaluation.split_snippet_errors(errs, [m.mean() for m in masks], 5)
-                r.update(moving_ate5=sp['moving'], static_ate5=sp['static'], moving_snippets=sp['moving_snippets'],
-                         static_snippets=sp['static_snippets'])
-            r['pred_traj'] = evaluation.accumulate_poses(rel)[:, :3, 3].tolist(); r['gt_traj'] = gt_w[:, :3, 3].tolist()
-            if plot_dir is not None:
-                f = Path(plot_dir) / f'trajectory_{s}.png'; plot_trajectory(gt_w, rel, f, f'sequence {s}')
-                r['trajectory_plot'] = str(f)
-        res[s] = r
-    mean = _summarise(pooled) if pooled else {}
-    for k in POSE_KEYS:
-        vals = [res[s][k] for s in tests if res[s].get(k) is not None]
-        if vals: mean[k] = float(np.mean(vals))
-    n_px = sum(res[s].get('photometric_pixels', 0) for s in tests)
-    if n_px:                                            # pooled over the pixels of every sequence without ground truth
-        mean.update({k: float(sum(res[s][k] * res[s]['photometric_pixels'] for s in tests if res[s].get('photometric_pixels'))
-                              / n_px) for k in PHOTO_KEYS[:2]}, photometric_pixels=n_px)
-    if any(regions[s]['moving'] for s in tests):       # pooled over the pixels of every sequence with masks
-        mean.update(_region_keys({k: [q for s in tests for q in regions[s][k]] for k in ('moving', 'static')}))
-    for k in ('moving', 'static'):                      # pooled over the snippets of every sequence with masks
-        n_k = sum(res[s].get(f'{k}_snippets', 0) for s in tests)
-        if n_k: mean.update({f'{k}_ate5': float(sum(res[s][f'{k}_ate5'] * res[s][f'{k}_snippets'] for s in tests
-                                                      if res[s].get(f'{k}_snippets')) / n_k), f'{k}_snippets': n_k})
-    res['mean'] = mean
+        res[s], per, regions[s] = _evaluate_sequence(depth_net, pose_net, s, ds, depth_range, max_depth, frames, post_process,
+                                                     align, lengths, step, batch_size, device, num_workers, progress,
+                                                     min_depth, plot_dir, pred_dir)
+        pooled += per
+    res['mean'] = _pool_sequences(res, pooled, regions, list(tests))
     return res
 
 def _layout(depth_net, pose_net, tests, caps, frames=0, post_process=False, align='scale', lengths=None, step=None,
@@ -483,6 +440,79 @@ def eval_synthetic(depth_net, pose_net, root, sequences=None, height: int = 96, 
     the crop, caps as strings ('80')."""
     return _synthetic(depth_net, pose_net, root, sequences, height, width, (max_depth,), post_process, align, lengths,
                       step, plot_dir, batch_size, device, depth_range, progress=progress, frames=frames)
+
+# %% ../nbs/34_protocols.ipynb #ca0aaee9
+def _evaluate_sequence(depth_net, pose_net, s: str, ds, depth_range, max_depth, frames, post_process, align, lengths, step,
+                       batch_size, device, num_workers, progress, min_depth, plot_dir, pred_dir) -> tuple:
+    """Helper: sequence `s` (`ds`) of `evaluate_sequences` (its arguments): (its results, its per-frame depth metrics,
+    its moving / static region metrics {moving: [...], static: [...]})."""
+    _sequence_frames(ds, s)
+    n = min(len(ds), frames) if frames else len(ds)
+    depths, rel = run_sequence(depth_net if ds.has_depth else None, pose_net, ds, post_process, depth_range, batch_size,
+                               device, num_workers, progress, f'test {s}', max_frames=n)
+    r, masks = {}, _moving_masks(ds, s, n + 1)
+    if rel is not None and pred_dir is not None: write_pose_predictions(pred_dir, s, rel, ds.info[s]['T_c_0'])
+    per, regions = [], dict(moving=[], static=[])
+    if depths:
+        per = _depth_per_frame(ds, s, depths, masks, regions, min_depth, max_depth)
+        r.update(_summarise(per))
+        if masks is not None: r.update(_region_keys(regions))
+    if rel is not None and not getattr(ds, 'has_poses', True):        # no ground truth: what needs none
+        r['pred_traj'] = evaluation.accumulate_poses(rel)[:, :3, 3].tolist()
+        if depth_net is not None:
+            r.update(photometric_test(depth_net, pose_net, ds, depth_range, batch_size, device, num_workers, n, rel))
+    elif rel is not None:
+        r.update(_sequence_pose(ds, s, rel, n, masks, align, lengths, step, plot_dir))
+    return r, per, regions
+
+def _depth_per_frame(ds, s: str, depths: list, masks, regions: dict, min_depth: float, max_depth: float) -> list:
+    """Helper: `evaluation.depth_metrics` of each predicted depth of sequence `s` against its GT (the prediction resized
+    to the GT); with `masks`, each frame's moving and static region metrics appended to `regions`."""
+    per = []
+    for t, d in enumerate(depths):
+        gt = read_depth_png(ds.info[s]['dir'] / 'depth_2' / f'{t:06d}.png')
+        pred = resize_depth(d, *gt.shape)
+        per.append(evaluation.depth_metrics(gt, pred, min_depth=min_depth, max_depth=max_depth))
+        if masks is not None:
+            for name, region in (('moving', masks[t]), ('static', ~masks[t])):
+                regions[name].append(evaluation.region_depth_metrics(gt, pred, region, per[-1][1], min_depth, max_depth))
+    return per
+
+def _sequence_pose(ds, s: str, rel, n: int, masks, align, lengths, step, plot_dir) -> dict:
+    """Helper: the pose results of sequence `s` from its `n` predicted relative poses `rel`: `pose_metrics`, with `masks`
+    the 5-frame ATE of snippets with and without moving objects, the trajectories and, with `plot_dir`, the plot."""
+    r = {}
+    gt_w = _gt_cam_poses(ds, s)[:n + 1]
+    r.update(pose_metrics(gt_w, rel, align, lengths, step))
+    if masks is not None and len(gt_w) >= 5:
+        errs = evaluation.ate_snippets(gt_w, rel, 5, return_all=True)[2]
+        sp = evaluation.split_snippet_errors(errs, [m.mean() for m in masks], 5)
+        r.update(moving_ate5=sp['moving'], static_ate5=sp['static'], moving_snippets=sp['moving_snippets'],
+                 static_snippets=sp['static_snippets'])
+    r['pred_traj'] = evaluation.accumulate_poses(rel)[:, :3, 3].tolist(); r['gt_traj'] = gt_w[:, :3, 3].tolist()
+    if plot_dir is not None:
+        f = Path(plot_dir) / f'trajectory_{s}.png'; plot_trajectory(gt_w, rel, f, f'sequence {s}')
+        r['trajectory_plot'] = str(f)
+    return r
+
+def _pool_sequences(res: dict, pooled: list, regions: dict, seqs: list) -> dict:
+    """Helper: `evaluate_sequences`' 'mean' over the sequences `seqs` of `res`: depth metrics over the frames `pooled`,
+    POSE_KEYS averaged over sequences, PHOTO_KEYS over pixels, the moving / static metrics over pixels and snippets."""
+    mean = _summarise(pooled) if pooled else {}
+    for k in POSE_KEYS:
+        vals = [res[s][k] for s in seqs if res[s].get(k) is not None]
+        if vals: mean[k] = float(np.mean(vals))
+    n_px = sum(res[s].get('photometric_pixels', 0) for s in seqs)
+    if n_px:                                            # pooled over the pixels of every sequence without ground truth
+        mean.update({k: float(sum(res[s][k] * res[s]['photometric_pixels'] for s in seqs if res[s].get('photometric_pixels'))
+                              / n_px) for k in PHOTO_KEYS[:2]}, photometric_pixels=n_px)
+    if any(regions[s]['moving'] for s in seqs):       # pooled over the pixels of every sequence with masks
+        mean.update(_region_keys({k: [q for s in seqs for q in regions[s][k]] for k in ('moving', 'static')}))
+    for k in ('moving', 'static'):                      # pooled over the snippets of every sequence with masks
+        n_k = sum(res[s].get(f'{k}_snippets', 0) for s in seqs)
+        if n_k: mean.update({f'{k}_ate5': float(sum(res[s][f'{k}_ate5'] * res[s][f'{k}_snippets'] for s in seqs
+                                                      if res[s].get(f'{k}_snippets')) / n_k), f'{k}_snippets': n_k})
+    return mean
 
 # %% ../nbs/34_protocols.ipynb #95b25e5b
 def eval_make3d(depth_net, make3d_root, height: int = 192, width: int = 640, post_process: bool = False,

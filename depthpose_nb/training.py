@@ -5,7 +5,7 @@
 # %% ../nbs/13_training.ipynb #e9544552
 from __future__ import annotations
 import contextlib, json, math, platform, random, shlex, sys, tempfile, time, warnings
-from dataclasses import asdict, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 import numpy as np
 import torch
@@ -311,10 +311,69 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
         return _train(cfg, device, out, max_steps, info)
 
 def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: ProcessInfo) -> dict:
-    "Helper: `train` in its checked and locked run folder; rank 0 writes and evaluates, every process trains its shard."
-    main = info.is_main
-    if main: (out / 'checkpoints').mkdir(exist_ok=True)
+    """Helper: `train` in its checked and locked run folder; rank 0 writes and evaluates, every process trains its shard.
+    The parts, in order: `_new_run` (seeds, data, networks, optimisers), `_start_or_resume` (the weights and the position
+    the run starts from), `_open_run` (config.json, the monitor, the untrained test, log.jsonl), `_train_epochs` (the
+    epochs: `_train_epoch`, then `_end_epoch`) and `_finish` (the final metrics.json)."""
+    if info.is_main: (out / 'checkpoints').mkdir(exist_ok=True)
     if cfg.dry_run: return dry_run(cfg)
+    run = _new_run(cfg, device, out, info)
+    _start_or_resume(run)
+    _open_run(run)
+    stopped = _train_epochs(run, max_steps)                   # `max_steps` reached: the history and step saved
+    return stopped if stopped is not None else _finish(run)
+
+# %% ../nbs/13_training.ipynb #c12b3040
+@dataclass(eq=False)
+class _Run:
+    """Helper: the state the parts of `train` share, one per process. From `_new_run`: the config, device, run folder,
+    process, data, networks, optimisers, schedules, gradient scaler (fp16), starting learning rate `lr0` and generator.
+    From `_start_or_resume`: where the run starts (`history`, `epoch0`, `step`, `skip`: global batches of the first epoch
+    already trained, `resumed_sums`). From `_open_run`: `nets` (what the steps call), the monitor `mon`, `log`
+    (log.jsonl, rank 0), `n_batches`. The loop's position: `epoch`, `pos` (batches of it done), `steps_done` (in this
+    call), the epoch's running `sums` / `counts` and clock `t0`, the `latest` terms logged, `stop` (a signal noted)."""
+    cfg: TrainConfig
+    device: torch.device
+    out: Path
+    info: ProcessInfo
+    train_ds: object
+    tests: dict
+    depth_net: torch.nn.Module
+    pose_net: torch.nn.Module
+    optimizers: dict
+    schedulers: dict
+    scaler: object
+    lr0: float
+    gen: torch.Generator
+    history: list = field(default_factory=list)
+    epoch0: int = 0
+    step: int = 0
+    skip: int = 0
+    resuming: bool = False
+    resumed_sums: dict | None = None
+    nets: dict = field(default_factory=dict)
+    mon: object = None
+    log: object = None
+    n_batches: int = 0
+    steps_done: int = 0
+    epoch: int = 0
+    pos: int = 0
+    t0: float = 0.
+    sums: dict = field(default_factory=dict)
+    counts: dict = field(default_factory=dict)
+    latest: dict = field(default_factory=dict)
+    stop: dict = field(default_factory=lambda: dict(requested=None))
+
+    @property
+    def main(self) -> bool: return self.info.is_main                       # rank 0: writes, evaluates, logs
+    @property
+    def G(self) -> int: return self.cfg.batch_size * self.info.world_size    # the global batch
+    @property
+    def last(self) -> Path: return self.out / 'checkpoints' / 'last.pt'
+
+# %% ../nbs/13_training.ipynb #65b82385
+def _new_run(cfg: TrainConfig, device, out: Path, info: ProcessInfo) -> _Run:
+    "Helper: the state of a run before it starts or resumes (see the paragraph above): seeds, data, networks, optimisers."
     random.seed(cfg.seed); np.random.seed(cfg.seed); torch.manual_seed(cfg.seed)
     train_ds, tests = distributed.in_turn(lambda: prepare_data(cfg), info)
     depth_net, pose_net = build_models(cfg, device)
@@ -325,133 +384,197 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: Pro
                       pose=torch.optim.Adam(pose_net.parameters(), lr0, betas=(0.9, 0.999)))
     schedulers = {k: torch.optim.lr_scheduler.StepLR(o, cfg.lr_step_epochs, cfg.lr_gamma) for k, o in optimizers.items()}
     scaler = torch.amp.GradScaler(device.type) if cfg.precision == 'fp16' else None
-    G = cfg.batch_size * info.world_size                       # the global batch
-    history, epoch0, step, skip = [], 0, 0, 0
     gen = torch.Generator(device=device); gen.manual_seed(cfg.seed + RANK_SEED_STRIDE * info.rank)   # auto-mask noise, Eq. (12)/(13) sampling
-    last = out / 'checkpoints' / 'last.pt'
-    resuming = distributed.broadcast_object(bool(main and cfg.resume and last.exists()))
-    if cfg.init_from and not resuming and main:
-        load_checkpoint(cfg.init_from, cfg, depth_net, pose_net)             # weights only (e.g. CS -> K fine-tuning)
+    return _Run(cfg, device, out, info, train_ds, tests, depth_net, pose_net, optimizers, schedulers, scaler, lr0, gen)
+
+# %% ../nbs/13_training.ipynb #c0278648
+def _start_or_resume(run: _Run):
+    "Helper: set where `run` starts: `last.pt` (`_resume`), else `init_from` or the seeded weights at step 0 (see above)."
+    cfg, main = run.cfg, run.main
+    run.resuming = distributed.broadcast_object(bool(main and cfg.resume and run.last.exists()))
+    if cfg.init_from and not run.resuming and main:
+        load_checkpoint(cfg.init_from, cfg, run.depth_net, run.pose_net)             # weights only (e.g. CS -> K fine-tuning)
         print(f"initialised the networks from {cfg.init_from}")
-    if resuming:
-        st = load_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers) if main else None
-        st = distributed.broadcast_object(dict(optimizers={k: o.state_dict() for k, o in optimizers.items()},
-                                               **{k: st[k] for k in RESUME_STATE if k in st}) if main else None)
-        if not main:
-            for k, o in optimizers.items(): o.load_state_dict(st['optimizers'][k])
-        history, epoch0, step = st['history'], st['epoch'], st['step']
-        skip, note = resume_position(st['batch_in_epoch'], st.get('global_batch', cfg.batch_size), G)
-        set_rng_state(st['rng'], gen)
-        if info.rank: gen.manual_seed(cfg.seed + RANK_SEED_STRIDE * info.rank + step)   # only rank 0's draws are saved
-        if st.get('lr_base', lr0) != lr0:                     # another number of processes under lr_scaling='linear'
-            for o, s in zip(optimizers.values(), schedulers.values()):
-                for g in o.param_groups: g['lr'] = warmup_lr(cfg, epoch0, step, lr0)
-                s.base_lrs = [lr0] * len(o.param_groups)
-        if scaler is not None and st.get('grad_scaler'): scaler.load_state_dict(st['grad_scaler'])
-        if main:
-            trim_log(check_not_a_link(out / 'log.jsonl'), step)   # steps logged after this checkpoint are trained again
-            print(f"resuming {last}: epoch {epoch0}, step {step}, batch {skip} of the epoch{note}")
+    if run.resuming: _resume(run)
     if main:                                                  # this process holds the lock: a .tmpPID file is a cut write
-        for t in [*out.glob('*.tmp*'), *(out / 'checkpoints').glob('*.tmp*')]: t.unlink(missing_ok=True)
-        if not resuming: trim_log(check_not_a_link(out / 'log.jsonl'), 0)   # a fresh start: a killed attempt's lines go
-    if info.distributed and (resuming or cfg.init_from):     # rank 0 read the weights and BatchNorm statistics: to all
-        states = distributed.broadcast_object(dict(depth=depth_net.state_dict(), pose=pose_net.state_dict()) if main else None)
-        if not main: depth_net.load_state_dict(states['depth']); pose_net.load_state_dict(states['pose'])
-    nets = dict(depth=distributed.ddp_wrap(depth_net, device, outputs=cfg.num_scales if cfg.num_scales < 4 else None),
-                pose=distributed.ddp_wrap(pose_net, device))   # several processes: rank 0's weights in every process
-    if main: _write_json(out / 'config.json', run_config_record(cfg, device, info))
-    mon = RunMonitor(cfg if main else replace(cfg, tensorboard=False), out, tests, step)
-    if not history and tests and cfg.eval_untrained:           # epoch 0: the untrained networks, the reference for "learns"
+        for t in [*run.out.glob('*.tmp*'), *(run.out / 'checkpoints').glob('*.tmp*')]: t.unlink(missing_ok=True)
+        if not run.resuming: trim_log(check_not_a_link(run.out / 'log.jsonl'), 0)   # a fresh start: a killed attempt's lines go
+    if run.info.distributed and (run.resuming or cfg.init_from):     # rank 0 read the weights and BatchNorm statistics: to all
+        states = distributed.broadcast_object(dict(depth=run.depth_net.state_dict(), pose=run.pose_net.state_dict()) if main else None)
+        if not main: run.depth_net.load_state_dict(states['depth']); run.pose_net.load_state_dict(states['pose'])
+
+def _resume(run: _Run):
+    "Helper: resume `run` from its `last.pt`: weights, optimisers, schedules, position, generator, scaler, log (see above)."
+    cfg, main, optimizers, schedulers = run.cfg, run.main, run.optimizers, run.schedulers
+    st = load_checkpoint(run.last, cfg, run.depth_net, run.pose_net, optimizers, schedulers) if main else None
+    st = distributed.broadcast_object(dict(optimizers={k: o.state_dict() for k, o in optimizers.items()},
+                                           **{k: st[k] for k in RESUME_STATE if k in st}) if main else None)
+    if not main:
+        for k, o in optimizers.items(): o.load_state_dict(st['optimizers'][k])
+    run.history, run.epoch0, run.step = st['history'], st['epoch'], st['step']
+    run.skip, note = resume_position(st['batch_in_epoch'], st.get('global_batch', cfg.batch_size), run.G)
+    set_rng_state(st['rng'], run.gen)
+    if run.info.rank: run.gen.manual_seed(cfg.seed + RANK_SEED_STRIDE * run.info.rank + run.step)   # only rank 0's draws are saved
+    if st.get('lr_base', run.lr0) != run.lr0:                 # another number of processes under lr_scaling='linear'
+        for o, s in zip(optimizers.values(), schedulers.values()):
+            for g in o.param_groups: g['lr'] = warmup_lr(cfg, run.epoch0, run.step, run.lr0)
+            s.base_lrs = [run.lr0] * len(o.param_groups)
+    if run.scaler is not None and st.get('grad_scaler'): run.scaler.load_state_dict(st['grad_scaler'])
+    run.resumed_sums = st.get('epoch_sums') if run.skip else None    # the running means of the epoch resumed mid-way
+    if main:
+        trim_log(check_not_a_link(run.out / 'log.jsonl'), run.step)   # steps logged after this checkpoint are trained again
+        print(f"resuming {run.last}: epoch {run.epoch0}, step {run.step}, batch {run.skip} of the epoch{note}")
+
+# %% ../nbs/13_training.ipynb #e4a1bdb6
+def _open_run(run: _Run):
+    "Helper: what `run` opens before its first step: `nets`, config.json, the monitor, the untrained test, log.jsonl (see above)."
+    cfg, main, info = run.cfg, run.main, run.info
+    run.nets = dict(depth=distributed.ddp_wrap(run.depth_net, run.device, outputs=cfg.num_scales if cfg.num_scales < 4 else None),
+                    pose=distributed.ddp_wrap(run.pose_net, run.device))   # several processes: rank 0's weights in every process
+    if main: _write_json(run.out / 'config.json', run_config_record(cfg, run.device, info))
+    run.mon = RunMonitor(cfg if main else replace(cfg, tensorboard=False), run.out, run.tests, run.step)
+    if not run.history and run.tests and cfg.eval_untrained:   # epoch 0: the untrained networks, the reference for "learns"
         if main:
-            history.append(dict(epoch=0, step=0, test=evaluate(depth_net, pose_net, tests, cfg, device, cfg.eval_frames)))
-            mon.test(0, history[-1]['test'], depth_net, device)
+            run.history.append(dict(epoch=0, step=0, test=evaluate(run.depth_net, run.pose_net, run.tests, cfg, run.device,
+                                                                   cfg.eval_frames)))
+            run.mon.test(0, run.history[-1]['test'], run.depth_net, run.device)
         distributed.barrier()
-    n_batches = batches_per_epoch(cfg, len(train_ds), info.world_size)
-    if n_batches == 0:
-        raise ValueError(f"{len(train_ds)} training snippets < the global batch {G} ({info.world_size} process(es) x "
+    run.n_batches = batches_per_epoch(cfg, len(run.train_ds), info.world_size)
+    if run.n_batches == 0:
+        raise ValueError(f"{len(run.train_ds)} training snippets < the global batch {run.G} ({info.world_size} process(es) x "
                          f"batch_size {cfg.batch_size}); lower batch_size or use fewer processes")
-    steps_done, epoch, pos, latest = 0, epoch0, skip, {}
-    log = open(check_not_a_link(out / 'log.jsonl'), 'a') if main else None
-    sums, counts = {}, {}
-    extra = lambda: dict(global_batch=G, world_size=info.world_size, lr_base=lr0, epoch_sums=dict(sums=sums, counts=counts),
-                         **(dict(grad_scaler=scaler.state_dict()) if scaler is not None else {}))
-    save_last = lambda ep, b: (save_checkpoint(last, cfg, depth_net, pose_net, optimizers, schedulers, ep, step, b, history, gen,
-                                               extra()) if main else None)
-    resumed_sums = st.get('epoch_sums') if resuming and skip else None    # the running means of the epoch resumed mid-way
-    stop = dict(requested=None)
+    run.log = open(check_not_a_link(run.out / 'log.jsonl'), 'a') if main else None
+
+def _save_last(run: _Run, epoch: int, batch: int):
+    "Helper: rank 0 writes `last.pt`, the state to resume from at batch `batch` (done) of `epoch` (0-based), with the loop's own."
+    if not run.main: return
+    extra = dict(global_batch=run.G, world_size=run.info.world_size, lr_base=run.lr0,
+                 epoch_sums=dict(sums=run.sums, counts=run.counts),
+                 **(dict(grad_scaler=run.scaler.state_dict()) if run.scaler is not None else {}))
+    save_checkpoint(run.last, run.cfg, run.depth_net, run.pose_net, run.optimizers, run.schedulers, epoch, run.step, batch,
+                    run.history, run.gen, extra)
+
+# %% ../nbs/13_training.ipynb #61904dc7
+def _train_epochs(run: _Run, max_steps: int | None) -> dict | None:
+    "Helper: the epochs of `run` (see above); `train`'s result when `max_steps` ends this call early, else None."
+    main, last = run.main, run.last
+    run.steps_done, run.epoch, run.pos = 0, run.epoch0, run.skip
     try:
-      with stop_on_signals(stop, main):
-        for epoch in range(epoch0, cfg.epochs):
-            train_ds.set_epoch(epoch)
-            order = _epoch_order(len(train_ds), cfg.seed, epoch)[:n_batches * G]
-            loader = torch.utils.data.DataLoader(train_ds, batch_size=cfg.batch_size, num_workers=cfg.num_workers, drop_last=True,
-                                                 sampler=distributed.shard_batches(order, cfg.batch_size, info, start=skip))
-            sums, counts, t0 = {}, {}, time.time()
-            if resumed_sums: sums, counts, resumed_sums = dict(resumed_sums['sums']), dict(resumed_sums['counts']), None
-            bar = tqdm(loader, total=n_batches - skip, desc=f'epoch {epoch + 1}/{cfg.epochs} [{cfg.ablation}]',
-                       disable=not (cfg.progress and main), leave=False, mininterval=progress_interval())
-            for b, batch in enumerate(bar, start=skip):
-                if cfg.lr_warmup_steps and step <= cfg.lr_warmup_steps:      # and once after it: back to the schedule
-                    for o in optimizers.values():
-                        for g in o.param_groups: g['lr'] = warmup_lr(cfg, epoch, step, lr0)
-                plan, t_step = step_plan(cfg, step, epoch), time.perf_counter()
-                try:
-                    r = train_step(_to(batch, device), nets['depth'], nets['pose'], optimizers, cfg, plan['which'], gen,
-                                   ablation=plan['ablation'], automask=plan['automask'], scaler=scaler)
-                except DivergenceError as e:          # nothing of this step applied; last.pt is the last good state
-                    raise DivergenceError(e.what, e.samples, divergence_message(e, batch, cfg, step + 1, epoch, b, n_batches, last)) from None
-                r['seconds'] = time.perf_counter() - t_step          # float(loss) in train_step waits for the device
-                r['stop_requested'] = float(stop['requested'] is not None)
-                r = distributed.mean_over_processes(r, device)      # the global batch's terms (26_distributed)
-                stopping = r.pop('stop_requested') > 0               # any process signalled: all stop after this step
-                step += 1; steps_done += 1; pos = b + 1
-                for k, v in r.items():
-                    if isinstance(v, float): sums[k] = sums.get(k, 0.) + v; counts[k] = counts.get(k, 0) + 1
-                bar.set_postfix(loss=f"{r['loss']:.4f}", ph=f"{r['ph']:.4f}", refresh=False)
-                latest.update(r)                 # alternating steps compute different terms: log each one's latest value
-                if main and step % cfg.log_every == 0:
-                    log.write(json.dumps(dict(step=step, epoch=epoch, **latest)) + '\n'); log.flush(); mon.step(step, latest, optimizers)
-                if cfg.ckpt_every_steps and step % cfg.ckpt_every_steps == 0: save_last(epoch, b + 1)
-                if max_steps and steps_done >= max_steps:
-                    save_last(epoch, b + 1)
-                    return distributed.broadcast_object(dict(history=history, stopped_at=step))
-                if stopping:                                          # a step boundary: a consistent state to save
-                    save_last(epoch, b + 1)
-                    if main: print(f"{stop['requested'] or 'a signal'}: saved {last} at step {step}; run again with the same out_dir to resume")
-                    raise StoppedBySignal(stop['requested'] or 'signal')
-            skip = pos = 0
-            # the schedules count epochs (restored on resume): torch's warning that an optimiser has not stepped in this
-            # process before its schedule's first step misfires when a resumed run trains one network before the epoch ends
-            with warnings.catch_warnings():
-                warnings.filterwarnings('ignore', 'Detected call of `lr_scheduler.step', UserWarning)
-                for s in schedulers.values(): s.step()
-            rec = dict(epoch=epoch + 1, step=step, seconds=time.time() - t0, lr=optimizers['depth'].param_groups[0]['lr'],
-                       train={k: sums[k] / counts[k] for k in sums})
-            if main and ((epoch + 1) % cfg.eval_every == 0 or epoch + 1 == cfg.epochs):
-                rec['test'] = evaluate(depth_net, pose_net, tests, cfg, device, cfg.eval_frames)
-                mon.test(step, rec['test'], depth_net, device)
-            history.append(rec)
-            if main:
-                save_last(epoch + 1, 0)
-                save_checkpoint(out / 'checkpoints' / f'epoch_{epoch + 1:02d}.pt', cfg, depth_net, pose_net, epoch=epoch + 1, step=step)
-                _write_json(out / 'metrics.json', dict(config=asdict(cfg), history=history))
-                if cfg.progress: print(epoch_line(epoch + 1, rec))
-            distributed.barrier()                                # the others wait for rank 0's test and files
-    except StoppedBySignal: raise                                  # saved at the step boundary above
+      with stop_on_signals(run.stop, main):
+        for epoch in range(run.epoch0, run.cfg.epochs):
+            run.epoch = epoch
+            stopped = _train_epoch(run, epoch, max_steps)
+            if stopped is not None: return stopped
+            _end_epoch(run, epoch)
+    except StoppedBySignal: raise                                  # saved at the step boundary (`_train_epoch`)
     except InterruptedAgain:                                     # mid-step: nothing of it is saved; last.pt is the last good state
         if main: print(f"interrupted again: {last} keeps the last saved state; run again with the same out_dir to resume")
         raise
     except KeyboardInterrupt:
-        save_last(epoch, pos)
+        _save_last(run, run.epoch, run.pos)
         if main: print(f"interrupted: saved {last}; run again with the same out_dir to resume")
         raise
     finally:
-        if log is not None: log.close()
-        mon.close()
-    if main and (not history or 'test' not in history[-1]):    # resumed a finished run: evaluate again
-        history.append(dict(epoch=cfg.epochs, step=step, test=evaluate(depth_net, pose_net, tests, cfg, device, cfg.eval_frames)))
-    result = dict(config=asdict(cfg), history=history, final=history[-1]['test']) if main else None
-    if main: _write_json(out / 'metrics.json', result)
+        if run.log is not None: run.log.close()
+        run.mon.close()
+    return None
+
+def _train_epoch(run: _Run, epoch: int, max_steps: int | None) -> dict | None:
+    "Helper: the steps of `epoch` of `run` (see above); `train`'s result when `max_steps` steps of this call are done, else None."
+    bar = _epoch_batches(run, epoch)
+    for b, batch in enumerate(bar, start=run.skip):
+        r, stopping = _step(run, epoch, b, batch)
+        _record_step(run, epoch, b, r, bar)
+        if max_steps and run.steps_done >= max_steps:
+            _save_last(run, epoch, b + 1)
+            return distributed.broadcast_object(dict(history=run.history, stopped_at=run.step))
+        if stopping:                                          # a step boundary: a consistent state to save
+            _save_last(run, epoch, b + 1)
+            if run.main: print(f"{run.stop['requested'] or 'a signal'}: saved {run.last} at step {run.step}; run again with "
+                               "the same out_dir to resume")
+            raise StoppedBySignal(run.stop['requested'] or 'signal')
+    run.skip = run.pos = 0
+    return None
+
+def _epoch_batches(run: _Run, epoch: int):
+    "Helper: this process's batches of `epoch` from batch `run.skip` on, in a tqdm bar; starts the epoch's means and clock."
+    cfg = run.cfg
+    run.train_ds.set_epoch(epoch)
+    order = _epoch_order(len(run.train_ds), cfg.seed, epoch)[:run.n_batches * run.G]
+    loader = torch.utils.data.DataLoader(run.train_ds, batch_size=cfg.batch_size, num_workers=cfg.num_workers, drop_last=True,
+                                         sampler=distributed.shard_batches(order, cfg.batch_size, run.info, start=run.skip))
+    run.sums, run.counts, run.t0 = {}, {}, time.time()
+    if run.resumed_sums:
+        run.sums, run.counts, run.resumed_sums = dict(run.resumed_sums['sums']), dict(run.resumed_sums['counts']), None
+    return tqdm(loader, total=run.n_batches - run.skip, desc=f'epoch {epoch + 1}/{cfg.epochs} [{cfg.ablation}]',
+                disable=not (cfg.progress and run.main), leave=False, mininterval=progress_interval())
+
+def _step(run: _Run, epoch: int, b: int, batch: dict) -> tuple:
+    "Helper: one optimisation step, batch `b` of `epoch`: (the global batch's terms and seconds, whether a process noted a signal)."
+    cfg, step = run.cfg, run.step
+    if cfg.lr_warmup_steps and step <= cfg.lr_warmup_steps:      # and once after it: back to the schedule
+        for o in run.optimizers.values():
+            for g in o.param_groups: g['lr'] = warmup_lr(cfg, epoch, step, run.lr0)
+    plan, t_step = step_plan(cfg, step, epoch), time.perf_counter()
+    try:
+        r = train_step(_to(batch, run.device), run.nets['depth'], run.nets['pose'], run.optimizers, cfg, plan['which'], run.gen,
+                       ablation=plan['ablation'], automask=plan['automask'], scaler=run.scaler)
+    except DivergenceError as e:          # nothing of this step applied; last.pt is the last good state
+        raise DivergenceError(e.what, e.samples, divergence_message(e, batch, cfg, step + 1, epoch, b, run.n_batches,
+                                                                    run.last)) from None
+    r['seconds'] = time.perf_counter() - t_step          # float(loss) in train_step waits for the device
+    r['stop_requested'] = float(run.stop['requested'] is not None)
+    r = distributed.mean_over_processes(r, run.device)      # the global batch's terms (26_distributed)
+    stopping = r.pop('stop_requested') > 0               # any process signalled: all stop after this step
+    return r, stopping
+
+def _accumulate(sums: dict, counts: dict, r: dict):
+    "Helper: add every float of the step record `r` to the epoch's running `sums` and `counts` (the epoch means: sums / counts)."
+    for k, v in r.items():
+        if isinstance(v, float): sums[k] = sums.get(k, 0.) + v; counts[k] = counts.get(k, 0) + 1
+
+def _record_step(run: _Run, epoch: int, b: int, r: dict, bar):
+    "Helper: count the step `r` (batch `b` of `epoch`): the running means, the bar, log.jsonl, `last.pt` (see above)."
+    run.step += 1; run.steps_done += 1; run.pos = b + 1
+    _accumulate(run.sums, run.counts, r)
+    bar.set_postfix(loss=f"{r['loss']:.4f}", ph=f"{r['ph']:.4f}", refresh=False)
+    run.latest.update(r)                 # alternating steps compute different terms: log each one's latest value
+    if run.main and run.step % run.cfg.log_every == 0:
+        run.log.write(json.dumps(dict(step=run.step, epoch=epoch, **run.latest)) + '\n'); run.log.flush()
+        run.mon.step(run.step, run.latest, run.optimizers)
+    if run.cfg.ckpt_every_steps and run.step % run.cfg.ckpt_every_steps == 0: _save_last(run, epoch, b + 1)
+
+# %% ../nbs/13_training.ipynb #75eaa651
+def _end_epoch(run: _Run, epoch: int):
+    "Helper: the end of `epoch` (0-based) of `run`: the schedules, the record and its test, the epoch's files (see above)."
+    cfg, main = run.cfg, run.main
+    # the schedules count epochs (restored on resume): torch's warning that an optimiser has not stepped in this
+    # process before its schedule's first step misfires when a resumed run trains one network before the epoch ends
+    with warnings.catch_warnings():
+        warnings.filterwarnings('ignore', 'Detected call of `lr_scheduler.step', UserWarning)
+        for s in run.schedulers.values(): s.step()
+    rec = dict(epoch=epoch + 1, step=run.step, seconds=time.time() - run.t0, lr=run.optimizers['depth'].param_groups[0]['lr'],
+               train={k: run.sums[k] / run.counts[k] for k in run.sums})
+    if main and ((epoch + 1) % cfg.eval_every == 0 or epoch + 1 == cfg.epochs):
+        rec['test'] = evaluate(run.depth_net, run.pose_net, run.tests, cfg, run.device, cfg.eval_frames)
+        run.mon.test(run.step, rec['test'], run.depth_net, run.device)
+    run.history.append(rec)
+    if main:
+        _save_last(run, epoch + 1, 0)
+        save_checkpoint(run.out / 'checkpoints' / f'epoch_{epoch + 1:02d}.pt', cfg, run.depth_net, run.pose_net,
+                        epoch=epoch + 1, step=run.step)
+        _write_json(run.out / 'metrics.json', dict(config=asdict(cfg), history=run.history))
+        if cfg.progress: print(epoch_line(epoch + 1, rec))
+    distributed.barrier()                                # the others wait for rank 0's test and files
+
+def _finish(run: _Run) -> dict:
+    "Helper: `train`'s result once the epochs are done: the history, the final test (run again if it has none), metrics.json."
+    main, cfg = run.main, run.cfg
+    if main and (not run.history or 'test' not in run.history[-1]):    # resumed a finished run: evaluate again
+        run.history.append(dict(epoch=cfg.epochs, step=run.step, test=evaluate(run.depth_net, run.pose_net, run.tests, cfg,
+                                                                               run.device, cfg.eval_frames)))
+    result = dict(config=asdict(cfg), history=run.history, final=run.history[-1]['test']) if main else None
+    if main: _write_json(run.out / 'metrics.json', result)
     return distributed.broadcast_object(result)
 
 # %% ../nbs/13_training.ipynb #c60e0942

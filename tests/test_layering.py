@@ -1,7 +1,8 @@
 """The module layers, read from the source with `ast`: the package's import graph has no cycle, no module imports a
 package module inside a function (where an import hides a dependency, or a cycle), no library module imports a command
-line module, and configuration and checkpoints import no training code. Also: which notebook imports a later one."""
-import ast, json, re, subprocess, sys
+line module, and configuration and checkpoints import no training code. Also: which notebook imports a later one, and
+that no function is longer than MAX_FUNCTION_LINES."""
+import ast, fnmatch, json, re, subprocess, sys
 from pathlib import Path
 import pytest
 
@@ -104,3 +105,31 @@ def test_does_not_import_the_trainer(module):
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip() == 'False', f'{module} imports depthpose_nb.training'
+
+
+MAX_FUNCTION_LINES = 60        # a longer function is split into named parts, each with its docstring (issue "A house one can live in")
+LONG_FUNCTIONS_ALLOWED = {     # module name pattern: why its functions may still be longer, for now
+    'synthetic*': "the synthetic benchmark's renderer (synthetic.make_scene) is being split into named parts by a change "
+                  "of its own; remove this entry with it",
+}
+
+
+def long_functions(source: str, limit: int = MAX_FUNCTION_LINES) -> list:
+    "[(name, first line, lines)] of every function of `source` (nested ones and methods included) longer than `limit` lines."
+    return [(n.name, n.lineno, n.end_lineno - n.lineno + 1) for n in ast.walk(ast.parse(source))
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and n.end_lineno - n.lineno + 1 > limit]
+
+
+def test_long_functions_finds_them():
+    body = lambda n, pad='    ': ''.join(f'{pad}x{i} = {i}\n' for i in range(n))      # a function of n + 1 lines
+    src = f"def short():\n{body(59)}\ndef long():\n{body(60)}\nclass C:\n    def m(self):\n{body(61, ' ' * 8)}"
+    assert [(name, lines) for name, _, lines in long_functions(src)] == [('long', 61), ('m', 62)]
+    nested = f"def outer():\n    def inner():\n{body(60, ' ' * 8)}    return inner\n"
+    assert [(name, lines) for name, _, lines in long_functions(nested)] == [('outer', 63), ('inner', 61)]
+
+
+def test_no_function_longer_than_the_limit():
+    allowed = lambda m: any(fnmatch.fnmatch(m, pattern) for pattern in LONG_FUNCTIONS_ALLOWED)
+    long = {m: long_functions((PKG / f'{m}.py').read_text()) for m in MODULES if not allowed(m)}
+    assert not any(long.values()), f"functions over {MAX_FUNCTION_LINES} lines (split each into named parts): " + '; '.join(
+        f"{m}.py:{line} {name} ({n} lines)" for m, fs in long.items() for name, line, n in fs)
