@@ -300,8 +300,9 @@ def _signal_inside(monkeypatch, where: str, sig, at_call: int):
         calls['n'] += 1
         if calls['n'] == at_call: os.kill(os.getpid(), sig)
     if where == 'forward':
-        real = training.compute_terms
-        monkeypatch.setattr(training, 'compute_terms', lambda *a, **k: (fire(), real(*a, **k))[1])
+        from depthpose_nb import training_step                # the step looks the terms up in its own module
+        real = training_step.compute_terms
+        monkeypatch.setattr(training_step, 'compute_terms', lambda *a, **k: (fire(), real(*a, **k))[1])
     elif where == 'backward':
         real = torch.Tensor.backward
         monkeypatch.setattr(torch.Tensor, 'backward', lambda self, *a, **k: (fire(), real(self, *a, **k))[1])
