@@ -68,7 +68,7 @@ def test_the_index_page(tmp_path):
     for stem in ('index', '25_epipolar', '02_geometry'): (tmp_path / f'{build_site.page_name(Path(stem))}.html').write_text('x')
     index = build_site.write_index(tmp_path).read_text()
     assert index.index('href="overview.html"') < index.index('href="02_geometry.html"') < index.index('href="25_epipolar.html"')
-    assert 'href="48_stats.html"' not in index and 'The two commands' in index    # the README is on the index page
+    assert 'href="49_stats.html"' not in index and 'The two commands' in index    # the README is on the index page
 
 
 def test_a_failing_notebook_fails_with_nbdev_tests_traceback(tmp_path, repo_root):
