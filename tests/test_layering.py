@@ -2,7 +2,7 @@
 package module inside a function (where an import hides a dependency, or a cycle), no library module imports a command
 line module, and configuration and checkpoints import no training code. Also: which notebook imports a later one, and
 that no function is longer than MAX_FUNCTION_LINES."""
-import ast, fnmatch, json, re, subprocess, sys
+import ast, json, re, subprocess, sys
 from pathlib import Path
 import pytest
 
@@ -226,10 +226,7 @@ def test_does_not_import_the_trainer(module):
 
 
 MAX_FUNCTION_LINES = 60        # a longer function is split into named parts, each with its docstring (issue "A house one can live in")
-LONG_FUNCTIONS_ALLOWED = {     # module name pattern: why its functions may still be longer, for now
-    'synthetic*': "the synthetic benchmark's renderer (synthetic.make_scene) is being split into named parts by a change "
-                  "of its own; remove this entry with it",
-}
+MAX_MODULE_LINES = 525         # about 500: a longer module is two modules, one role each (the largest today: protocols, 520)
 
 
 def long_functions(source: str, limit: int = MAX_FUNCTION_LINES) -> list:
@@ -247,7 +244,12 @@ def test_long_functions_finds_them():
 
 
 def test_no_function_longer_than_the_limit():
-    allowed = lambda m: any(fnmatch.fnmatch(m, pattern) for pattern in LONG_FUNCTIONS_ALLOWED)
-    long = {m: long_functions((PKG / f'{m}.py').read_text()) for m in MODULES if not allowed(m)}
+    long = {m: long_functions(p.read_text()) for m, p in module_files().items()}
     assert not any(long.values()), f"functions over {MAX_FUNCTION_LINES} lines (split each into named parts): " + '; '.join(
         f"{m}.py:{line} {name} ({n} lines)" for m, fs in long.items() for name, line, n in fs)
+
+
+def test_no_module_longer_than_the_limit():
+    "Every module of the package (nbdev's generated index `_modidx` aside) stays under MAX_MODULE_LINES lines."
+    long = {m: n for m, p in module_files().items() if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES}
+    assert not long, f"modules over {MAX_MODULE_LINES} lines (split each by role into two): {long}"
