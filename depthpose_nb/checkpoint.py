@@ -12,7 +12,7 @@ import torch
 
 from . import networks
 from .config import TrainConfig, resolve_device
-from .data import free_bytes
+from .files import free_bytes
 from .files import atomic_path, format_bytes
 from .monodepth2 import read_monodepth2_folder
 

@@ -4,20 +4,21 @@
 
 # %% ../nbs/07_data.ipynb #3db46dd5
 from __future__ import annotations
-import os, random, shutil
+import os, random
 from pathlib import Path
 import numpy as np
 import cv2
 import torch
 from torch.utils.data import Dataset, DataLoader
 from kornia.color import rgb_to_hsv, hsv_to_rgb
+from .files import atomic_write
 
 # %% auto #0
 __all__ = ['MAKE_HINT', 'FRAME_DIRS', 'MissingDataError', 'read_calib_file', 'read_kitti_poses', 'read_image', 'read_depth_png',
            'read_mask_png', 'resize_image', 'resize_nearest', 'scale_intrinsics_np', 'relative_pose', 'color_jitter',
            'flip_intrinsics', 'flip_pose', 'read_image2_calib', 'OdometrySnippets', 'write_kitti_poses', 'write_calib',
-           'write_times', 'atomic_write', 'free_bytes', 'write_frame', 'read_frame', 'missing_frames',
-           'write_toy_sequence', 'seed_worker', 'make_loader']
+           'write_times', 'write_frame', 'read_frame', 'missing_frames', 'write_toy_sequence', 'seed_worker',
+           'make_loader']
 
 # %% ../nbs/07_data.ipynb #4afae8ea
 MAKE_HINT = ("generate the synthetic benchmark with `python data_scripts/make_synthetic.py --root ROOT`, "
@@ -304,23 +305,6 @@ def write_calib(path, K, offsets=None, Tr=None):
 def write_times(path, times):
     "Write a KITTI times.txt (helper): one timestamp (s) per frame."
     atomic_write(path, ''.join(f'{float(t):.6e}\n' for t in times).encode())
-
-def atomic_write(path, data):
-    "Helper: write bytes to `path` atomically (temporary file in the same folder, then os.replace)"
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f'{path.name}.tmp{os.getpid()}')
-    try:
-        with open(tmp, 'wb') as f: f.write(data)
-        os.replace(tmp, path)
-    except BaseException:                     # a full disk, a kill: no temporary file left beside `path`
-        tmp.unlink(missing_ok=True); raise
-
-def free_bytes(path) -> int:
-    "Helper: free bytes on the file system that holds `path`, or would hold it (its first existing parent)."
-    p = Path(path).absolute()
-    while not p.exists(): p = p.parent
-    return shutil.disk_usage(p).free
 
 def _png(img):
     "helper: PNG bytes of an (H, W) or (H, W, 3 RGB) uint8 / uint16 array (another dtype is an error)"

@@ -9,7 +9,7 @@ from pathlib import Path
 import cv2
 from tqdm import tqdm
 
-from .data import atomic_write, free_bytes
+from .files import atomic_write, free_bytes
 from .files import atomic_path, format_bytes
 
 # %% auto #0

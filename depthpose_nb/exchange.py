@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from . import evaluation
-from .data import atomic_write, read_kitti_poses, write_kitti_poses
+from .data import read_kitti_poses, write_kitti_poses
+from .files import atomic_write
 
 # %% auto #0
 __all__ = ['DISPARITY_KEY', 'write_disparities', 'read_disparities', 'camera0_poses', 'camera2_relative',

@@ -10,7 +10,7 @@ import torch
 
 from . import networks, photometric
 from .checkpoint import load_models
-from .data import free_bytes
+from .files import free_bytes
 from .files import atomic_path, format_bytes
 
 # %% auto #0

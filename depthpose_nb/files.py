@@ -4,11 +4,11 @@
 
 # %% ../nbs/01_files.ipynb #a4633c9f
 from __future__ import annotations
-import contextlib, os, subprocess
+import contextlib, os, shutil, subprocess
 from pathlib import Path
 
 # %% auto #0
-__all__ = ['atomic_path', 'format_bytes', 'git_commit']
+__all__ = ['atomic_path', 'atomic_write', 'free_bytes', 'format_bytes', 'git_commit']
 
 # %% ../nbs/01_files.ipynb #facf2ae6
 @contextlib.contextmanager
@@ -24,6 +24,17 @@ def atomic_path(path, keep_suffix: bool = False):
         yield tmp
         os.replace(tmp, path)
     finally: tmp.unlink(missing_ok=True)            # after the rename there is nothing left to remove
+
+# %% ../nbs/01_files.ipynb #ccb9d53a
+def atomic_write(path, data: bytes):
+    "Helper: write the bytes `data` to `path` atomically (`atomic_path`: `NAME.tmpPID` beside it, then `os.replace`)."
+    with atomic_path(path) as tmp: tmp.write_bytes(data)
+
+def free_bytes(path) -> int:
+    "Helper: free bytes on the file system that holds `path`, or would hold it (its first existing parent)."
+    p = Path(path).absolute()
+    while not p.exists(): p = p.parent
+    return shutil.disk_usage(p).free
 
 # %% ../nbs/01_files.ipynb #b7ab0921
 def format_bytes(n) -> str:

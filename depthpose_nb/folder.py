@@ -9,7 +9,8 @@ from pathlib import Path
 import cv2, numpy as np, torch
 from tqdm import tqdm
 
-from .data import MissingDataError, atomic_write, scale_intrinsics_np, write_calib, write_times
+from .data import MissingDataError, scale_intrinsics_np, write_calib, write_times
+from .files import atomic_write
 from .geometry import kitti_intrinsics
 from .kitti import image_differences
 from .media import IMAGE_EXTS, iter_frames, list_inputs, read_intrinsics

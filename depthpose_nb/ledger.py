@@ -11,7 +11,7 @@ from pathlib import Path
 from . import training, numerics
 from .config import validate
 from .checkpoint import load_models, read_checkpoint
-from .data import atomic_write
+from .files import atomic_write
 from .study import row_config, updates_per_network, environment, STUDY_ROWS
 from .download import _sha256 as sha256_file
 

@@ -12,7 +12,7 @@ import torch
 from . import synthetic, training
 from .config import ABLATIONS, validate
 from .geometry import kitti_intrinsics
-from .data import atomic_write
+from .files import atomic_write
 
 # %% auto #0
 __all__ = ['SIGNIFICANT', 'NOT_NUMERICS', 'PROBE', 'CASES', 'LOSS_KEYS', 'rounded', 'digest', 'probe_batch', 'probe_case',

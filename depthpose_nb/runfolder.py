@@ -10,7 +10,7 @@ from pathlib import Path
 
 from .config import TrainConfig
 from .checkpoint import read_checkpoint
-from .data import atomic_write
+from .files import atomic_write
 
 # %% auto #0
 __all__ = ['RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'check_out_dir', 'resume_differences', 'check_resume', 'check_not_a_link',

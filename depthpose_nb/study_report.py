@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from . import ledger, numerics, stats
-from .data import atomic_write
+from .files import atomic_write
 from .tables import PAPER_TABLES, fmt, markdown_table
 from .study import _html_table, _inline_html, _CSS as study_css
 

@@ -13,7 +13,7 @@ from tqdm import tqdm
 
 from . import __version__, distributed, photometric
 from .distributed import ProcessInfo
-from .data import atomic_write
+from .files import atomic_write
 from .monitor import RunMonitor, epoch_line, progress_interval
 from .runfolder import (InterruptedAgain, StoppedBySignal, check_not_a_link, check_out_dir, check_resume, run_lock,
                                     stop_on_signals, trim_log)
@@ -65,7 +65,7 @@ def _to(batch, device):
     return {k: (v.to(device, non_blocking=True) if torch.is_tensor(v) else v) for k, v in batch.items()}
 
 def _write_json(path, obj):
-    "Helper: write `obj` as JSON to `path` atomically (`data.atomic_write`: a per-process temporary name, then a rename)."
+    "Helper: write `obj` as JSON to `path` atomically (`files.atomic_write`: a per-process temporary name, then a rename)."
     atomic_write(path, json.dumps(obj, indent=1, default=str).encode())
 
 def pose_head(pose_net) -> torch.nn.Conv2d:

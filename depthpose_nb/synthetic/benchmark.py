@@ -14,9 +14,8 @@ from pathlib import Path
 import numpy as np
 import cv2
 from tqdm import tqdm
-from ..data import (
-    atomic_write, write_calib, write_times, write_kitti_poses, write_frame, missing_frames, FRAME_DIRS, free_bytes)
-from ..files import format_bytes
+from ..data import write_calib, write_times, write_kitti_poses, write_frame, missing_frames, FRAME_DIRS
+from ..files import atomic_write, format_bytes, free_bytes
 from .street import SceneConfig, make_trajectory
 from .scene import make_scene
 from .raycast import kitti_K
