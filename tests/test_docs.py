@@ -38,7 +38,7 @@ def test_index_lists_every_notebook():
     "nbs/index.ipynb's table names every notebook (numbered modules and jobs) with its module"
     import json
     text = ''.join(''.join(c['source']) for c in json.loads((ROOT / 'nbs' / 'index.ipynb').read_text())['cells'])
-    rows = dict(re.findall(r'^\| `([\w]+)` \| `?([\w.-]+)`? \|', text, flags=re.M))
+    rows = dict(re.findall(r'^\| (?:\*\*\w+\*\*)? ?\| `([\w]+)` \| `?([\w.-]+)`? \|', text, flags=re.M))   # | layer | notebook | module |
     nbs = sorted(p.stem for p in (ROOT / 'nbs').glob('*.ipynb') if p.stem != 'index' and not p.stem.startswith('_'))
     missing = [n for n in nbs if n not in rows]
     assert not missing, f'nbs/index.ipynb does not list {missing}'

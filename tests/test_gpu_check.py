@@ -56,7 +56,7 @@ def test_a_spent_deadline_skips_every_part_and_still_writes_the_json(tmp_path):
     assert r.returncode == 0, r.stderr
     res = json.loads((out / 'gpu_check.json').read_text())
     parts = res['parts']
-    assert {'render', 'cuda_cells_08_icp', 'step_time_fp32', 'step_time_bf16', 'smoke_train', 'step_time_compile'} <= set(parts)
+    assert {'render', 'cuda_cells_24_icp', 'step_time_fp32', 'step_time_bf16', 'smoke_train', 'step_time_compile'} <= set(parts)
     for name, rec in parts.items():
         assert (rec['ok'], rec['rc']) == (False, -1) and rec['log_tail'].startswith('skipped: DEADLINE_S=1'), (name, rec)
     assert 'wrote' in r.stdout.splitlines()[-1]
