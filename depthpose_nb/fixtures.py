@@ -115,9 +115,9 @@ def write_raw_drive(root, date='2011_09_26', drive=1, n_frames=5, width=96, heig
     a wall at x_velo = 10 m), `oxts/data/*.txt` (30 values; forward speed `speeds[i]` m/s, default 5) and timestamps.
     Writes the date calibration if it is missing. Returns the drive folder."""
     root = Path(root); date_dir = root / date
+    cam_text, _, calib = _raw_calib(width, height)
     if not (date_dir / 'calib_cam_to_cam.txt').exists(): calib = write_raw_calib(date_dir, width, height)
-    elif (date_dir / 'calib_cam_to_cam.txt').read_text() == _raw_calib(width, height)[0]: calib = _raw_calib(width, height)[2]
-    else: raise ValueError(f"{date_dir} holds a calibration for another image size or focal length than {width}x{height}: "
+    elif (date_dir / 'calib_cam_to_cam.txt').read_text() != cam_text: raise ValueError(f"{date_dir} holds a calibration for another image size or focal length than {width}x{height}: "
                            "write the drive into a fresh date folder, or the calibration with write_raw_calib(date_dir, width, height)")
     d = date_dir / f'{date}_drive_{drive:04d}_sync'
     speeds = [5.0] * n_frames if speeds is None else list(speeds)
