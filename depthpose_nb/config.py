@@ -87,6 +87,7 @@ class TrainConfig:
     smoke: bool = False                  # True: the quick smoke run (a tiny benchmark, the settings of SMOKE; minutes on a CPU)
     out_dir: str = 'runs/default'        # run folder: config, metrics, checkpoints, logs
     num_workers: int = 0                 # DataLoader worker processes (0: load in the training process)
+    cache_mb: int = 1024                 # MiB of decoded frames each dataset keeps in memory (0: read from disk each time)
     steps_per_epoch: int = 110           # 0: a full pass over the training snippets (the paper's epochs)
     train_sequences: tuple = ()          # (): every training sequence the dataset has
     test_sequences: tuple = ('09', '10') # sequences of the in-loop test (synthetic, kitti_odom; folder: held out, no ground truth)
@@ -211,7 +212,7 @@ def validate(cfg: TrainConfig | dict) -> TrainConfig:
     for name in ('epochs', 'batch_size', 'num_scales', 'alternate_every', 'lr_step_epochs', 'eval_every', 'icp_subsample',
                  'log_every', 'nproc'):
         if getattr(c, name) < 1: raise ValueError(f"{name} must be >= 1, got {getattr(c, name)}")
-    for name in ('num_workers', 'steps_per_epoch', 'icp_iters', 'icp_radius', 'lowrank_samples', 'eval_frames', 'ckpt_every_steps',
+    for name in ('num_workers', 'cache_mb', 'steps_per_epoch', 'icp_iters', 'icp_radius', 'lowrank_samples', 'eval_frames', 'ckpt_every_steps',
                  'warmup_steps', 'automask_warmup_steps', 'seed'):
         if getattr(c, name) < 0: raise ValueError(f"{name} must be >= 0, got {getattr(c, name)}")
     if not (0 < c.min_depth < c.max_depth): raise ValueError(f"need 0 < min_depth < max_depth, got {c.min_depth}, {c.max_depth}")

@@ -187,8 +187,10 @@ class OdometrySnippets(Dataset):
     "Helper (data): three-frame snippets `[t, t-1, t+1]` from KITTI-odometry-layout sequences (see the table above)."
     def __init__(self, root, sequences, height: int, width: int, frame_ids=(0, -1, 1), augment: bool = False,
                  seed: int = 0, gt_resolution: str = 'native', p_flip: float = 0.5, p_jitter: float = 0.5,
-                 jitter=(0.2, 0.2, 0.2, 0.1), require_poses: bool = True):
+                 jitter=(0.2, 0.2, 0.2, 0.1), require_poses: bool = True, cache_mb: float = 0, item_gt: bool = True):
         self.root, self.require_poses = Path(root), bool(require_poses)
+        if not cache_mb >= 0: raise ValueError(f"cache_mb must be >= 0 (MiB of decoded frames to keep; 0 = none), got {cache_mb!r}")
+        self.cache_mb, self.item_gt, self._cache, self._cached_bytes = float(cache_mb), bool(item_gt), {}, 0
         if not self.root.is_dir(): raise _missing(self.root, "dataset root folder")
         if isinstance(sequences, (str, int)): sequences = [sequences]
         self.sequences = [_seq_name(s) for s in sequences]
@@ -248,13 +250,34 @@ class OdometrySnippets(Dataset):
                    saturation=1 - js + 2 * js * s, hue=-jh + 2 * jh * h)
         return dict(flip=bool(u_flip < self.p_flip), jitter=jit if u_jit < self.p_jitter else None)
 
-    def _frame(self, s, t):
+    def _cached(self, key, read):
+        "Helper: `read()`'s array, kept (read-only) while the kept arrays stay within `cache_mb` MiB, and given back after."
+        hit = self._cache.get(key)
+        if hit is not None: return hit
+        a = read()
+        if self._cached_bytes + a.nbytes <= self.cache_mb * 2**20:
+            a.setflags(write=False); self._cache[key] = a; self._cached_bytes += a.nbytes
+        return a
+
+    def _read_frame(self, s, t):
         info = self.info[s]; path = info['dir'] / 'image_2' / f'{t:06d}.png'
         img = read_image(path)
         if img.shape[:2] != info['size']:
             raise ValueError(f"{path} is {img.shape[1]}x{img.shape[0]} but frame 0 of sequence {s} is "
                              f"{info['size'][1]}x{info['size'][0]}; all frames of a sequence must share one size (calib)")
         return resize_image(img, self.height, self.width)
+
+    def frame(self, s: str, t: int) -> np.ndarray:
+        "Frame `t` of sequence `s` as the items hold it: `(H, W, 3)` float32 RGB in [0, 1], resized (from the cache if kept: read-only)."
+        return self._cached(('image', s, t), lambda: self._read_frame(s, t))
+
+    def depth_gt(self, s: str, t: int) -> np.ndarray:
+        "The GT depth of frame `t` of sequence `s` at its native size: `(H0, W0)` float32 metres, 0 = invalid (read-only if kept)."
+        return self._cached(('depth', s, t), lambda: read_depth_png(self.info[s]['dir'] / 'depth_2' / f'{t:06d}.png'))
+
+    def moving_mask(self, s: str, t: int) -> np.ndarray:
+        "The moving-object mask of frame `t` of sequence `s` at its native size: `(H0, W0)` float32 in {0, 1} (read-only if kept)."
+        return self._cached(('moving', s, t), lambda: read_mask_png(self.info[s]['dir'] / 'moving_2' / f'{t:06d}.png'))
 
     def _gt(self, m):
         if self.gt_resolution == 'input': m = resize_nearest(m, self.height, self.width)
@@ -263,14 +286,14 @@ class OdometrySnippets(Dataset):
     def __getitem__(self, index: int) -> dict:
         s, t = self.items[index]; info = self.info[s]
         aug = self.draw_augmentation(index)
-        imgs = np.stack([self._frame(s, t + f) for f in self.frame_ids])            # (F,H,W,3)
+        imgs = np.stack([self.frame(s, t + f) for f in self.frame_ids])             # (F,H,W,3), a copy
         (H0, W0), H, W = info['size'], self.height, self.width
         K = scale_intrinsics_np(info['K'], W / W0, H / H0)
         Tw, poses = info['poses'], None
         if Tw is not None: poses = np.stack([relative_pose(Tw[t], Tw[t + f], info['T_c_0']) for f in self.frame_ids])
         gt = {}
-        if self.has_depth: gt['depth_gt'] = self._gt(read_depth_png(info['dir'] / 'depth_2' / f'{t:06d}.png'))
-        if self.has_moving: gt['moving_mask'] = self._gt(read_mask_png(info['dir'] / 'moving_2' / f'{t:06d}.png'))
+        if self.has_depth and self.item_gt: gt['depth_gt'] = self._gt(self.depth_gt(s, t))
+        if self.has_moving and self.item_gt: gt['moving_mask'] = self._gt(self.moving_mask(s, t))
         if aug['flip']:
             imgs = imgs[:, :, ::-1]; K = flip_intrinsics(K, W)
             if poses is not None: poses = flip_pose(poses)
@@ -280,7 +303,7 @@ class OdometrySnippets(Dataset):
         out = dict(images=images, images_aug=images_aug,
                    K=torch.from_numpy(K).float(), inv_K=torch.from_numpy(np.linalg.inv(K)).float())
         if poses is not None: out['poses_gt'] = torch.from_numpy(poses).float()
-        for k, v in gt.items(): out[k] = torch.from_numpy(np.ascontiguousarray(v))[None].float()
+        for k, v in gt.items(): out[k] = torch.from_numpy(np.array(v))[None].float()   # a copy: items never alias the cache
         out['sequence'], out['frame'] = s, int(t)
         return out
 

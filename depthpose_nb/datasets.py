@@ -81,7 +81,8 @@ def prepare_data(cfg: TrainConfig):
         train_seqs = list(cfg.train_sequences) or list(manifest['train_sequences'])
         test_seqs = _named_tests(cfg.test_sequences, list(manifest['test_sequences']), root)
     posed = cfg.dataset != 'folder'                       # own videos have no ground-truth poses
+    keep = dict(cache_mb=cfg.cache_mb, item_gt=False)     # decoded frames kept in memory; the test reads GT through the dataset
     train = OdometrySnippets(root, train_seqs, cfg.height, cfg.width, frame_ids=cfg.frame_ids, augment=cfg.augment,
-                             seed=cfg.seed, require_poses=posed)
-    tests = {s: OdometrySnippets(root, [s], cfg.height, cfg.width, frame_ids=(0, 1), require_poses=posed) for s in test_seqs}
+                             seed=cfg.seed, require_poses=posed, **keep)
+    tests = {s: OdometrySnippets(root, [s], cfg.height, cfg.width, frame_ids=(0, 1), require_poses=posed, **keep) for s in test_seqs}
     return train, tests

@@ -200,7 +200,7 @@ def run_cell(plan: dict, cell: dict, root=RESULTS, work='runs/ledger', fingerpri
     start_step = int(read_checkpoint(last).get('step') or 0) if last.exists() else 0     # > 0: this call resumes
     t0 = time.time()
     training.prepare_data(cfg)                                  # renders the benchmark on first use: timed apart
-    t1 = time.time(); training.train(cfg)
+    t1 = time.time(); training.train(cfg, untrained_cache=Path(work) / 'untrained')   # the untrained test once per start
     t2 = time.time(); full = whole_test(cfg, out)
     t3 = time.time()
     rec = record_from_run(out, cell, cfg, fingerprint, plan['name'], t3 - t0, f"depthpose-study run --cell {cell_id(cell)}",

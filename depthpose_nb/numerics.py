@@ -22,7 +22,7 @@ __all__ = ['SIGNIFICANT', 'NOT_NUMERICS', 'PROBE', 'CASES', 'LOSS_KEYS', 'rounde
 # %% ../nbs/50_numerics.ipynb #999eb74d
 SIGNIFICANT = 6                     # significant digits kept of every number of the computed part
 NOT_NUMERICS = ('out_dir', 'data_path', 'device', 'progress', 'tensorboard', 'log_every', 'ckpt_every_steps', 'resume',
-                'dry_run', 'num_workers', 'eval_every', 'eval_frames', 'eval_untrained', 'eval_max_depth',
+                'dry_run', 'num_workers', 'cache_mb', 'eval_every', 'eval_frames', 'eval_untrained', 'eval_max_depth',
                 'dist_timeout_minutes')   # TrainConfig fields that do not change what training computes
 PROBE = dict(height=64, width=64, batch_size=2, warmup_steps=0, automask_warmup_steps=0, lr_warmup_steps=0,
              lowrank_samples=200, device='cpu', progress=False, tensorboard=False)

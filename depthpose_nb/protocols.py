@@ -13,8 +13,7 @@ from tqdm import tqdm
 
 from . import evaluation, geometry, kitti, make3d, photometric
 from .inference import _EvalMode, _device_of, predict_depth_batch, resize_depth
-from .data import (MissingDataError, OdometrySnippets, read_depth_png, read_image2_calib, read_kitti_poses,
-                               read_mask_png, resize_image)
+from .data import MissingDataError, OdometrySnippets, read_image2_calib, read_kitti_poses, resize_image
 from .exchange import camera2_relative, read_disparities, read_pose_predictions, write_disparities, write_pose_predictions
 from .viz import trajectory_figure
 
@@ -242,7 +241,7 @@ def eval_odometry(pose_net, odom_root, sequences=('09', '10'), height: int = 192
     kitti.check_odometry_root(root, sequences, expect_published=False)
     res = {}
     for s in sequences:
-        ds = OdometrySnippets(root, [s], height, width, frame_ids=(0, 1))
+        ds = OdometrySnippets(root, [s], height, width, frame_ids=(0, 1), item_gt=False)
         _sequence_frames(ds, s)
         _, rel = run_sequence(None, pose_net, ds, batch_size=batch_size, device=device, num_workers=num_workers,
                                progress=progress, desc=f'odometry {s}')
@@ -339,7 +338,7 @@ MOVING_KEYS = ('moving_abs_rel', 'static_abs_rel', 'moving_a1', 'static_a1', 'mo
 def _moving_masks(ds, seq, n: int):
     "Helper: the moving-object masks `(H0, W0)` bool of frames 0..n-1 of `seq` (its moving_2 folder), or None without one."
     d = ds.info[seq]['dir'] / 'moving_2'
-    return [read_mask_png(d / f'{t:06d}.png') > 0 for t in range(n)] if d.is_dir() else None
+    return [ds.moving_mask(seq, t) > 0 for t in range(n)] if d.is_dir() else None
 
 def _region_keys(regions: dict) -> dict:
     "Helper: {moving: [region_depth_metrics per frame], static: [...]} -> moving_/static_ abs_rel, a1, pixels (pooled)."
@@ -408,7 +407,7 @@ def _synthetic(depth_net, pose_net, root, sequences=None, height=96, width=320, 
     "Helper: depth (every cap in `caps`) and pose metrics on the test sequences; see `eval_synthetic` (`pred_dir`: `_layout`'s)."
     root = Path(root)
     if not root.is_dir(): raise MissingDataError(f"synthetic benchmark folder not found: '{root}'. To fix: {PREPARE_HINTS['synthetic']}.")
-    tests = {s: OdometrySnippets(root, [s], height, width, frame_ids=(0, 1)) for s in _sequence_names(root, sequences)}
+    tests = {s: OdometrySnippets(root, [s], height, width, frame_ids=(0, 1), item_gt=False) for s in _sequence_names(root, sequences)}
     for s, ds in tests.items():
         if not ds.has_depth:
             raise MissingDataError(f"sequence {s} has no ground-truth depth folder '{ds.info[s]['dir'] / 'depth_2'}'; the "
@@ -455,7 +454,7 @@ def _depth_per_frame(ds, s: str, depths: list, masks, regions: dict, min_depth: 
     to the GT); with `masks`, each frame's moving and static region metrics appended to `regions`."""
     per = []
     for t, d in enumerate(depths):
-        gt = read_depth_png(ds.info[s]['dir'] / 'depth_2' / f'{t:06d}.png')
+        gt = ds.depth_gt(s, t)
         pred = resize_depth(d, *gt.shape)
         per.append(evaluation.depth_metrics(gt, pred, min_depth=min_depth, max_depth=max_depth))
         if masks is not None:

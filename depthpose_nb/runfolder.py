@@ -19,7 +19,7 @@ __all__ = ['RUN_FOLDER_ENTRIES', 'RESUME_MAY_DIFFER', 'check_out_dir', 'resume_d
 # %% ../nbs/37_runfolder.ipynb #e2daf40b
 RUN_FOLDER_ENTRIES = ('config.json', 'metrics.json', 'log.jsonl', 'checkpoints', 'figures', 'summary.md', 'dry_run.json',
                       'eval_test', 'eval_study', 'tensorboard', 'run.lock', 'launch.json')
-RESUME_MAY_DIFFER = ('epochs', 'progress', 'num_workers', 'log_every', 'ckpt_every_steps', 'resume', 'dry_run', 'out_dir',
+RESUME_MAY_DIFFER = ('epochs', 'progress', 'num_workers', 'cache_mb', 'log_every', 'ckpt_every_steps', 'resume', 'dry_run', 'out_dir',
                      'init_from', 'device', 'tensorboard', 'nproc', 'dist_timeout_minutes', 'compile')
 
 def check_out_dir(out_dir) -> Path:

@@ -4,7 +4,7 @@
 
 # %% ../nbs/40_training.ipynb #e9544552
 from __future__ import annotations
-import contextlib, json, math, platform, random, shlex, sys, tempfile, time, warnings
+import contextlib, hashlib, json, math, platform, random, shlex, sys, tempfile, time, warnings
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 import numpy as np
@@ -30,7 +30,8 @@ from .checkpoint import (CKPT_FORMAT, architecture, build_networks, set_rng_stat
 # %% auto #0
 __all__ = ['RANK_SEED_STRIDE', 'RESUME_STATE', 'TRAIN_ENTRY', 'predict_depth', 'evaluate', 'warmup_lr', 'pose_head',
            'init_disparity_bias', 'build_models', 'effective_lr', 'resolve_precision', 'run_config_record',
-           'divergence_message', 'batches_per_epoch', 'dry_run', 'resume_position', 'train', 'launch']
+           'divergence_message', 'batches_per_epoch', 'dry_run', 'resume_position', 'train', 'untrained_key',
+           'untrained_test', 'launch']
 
 # %% ../nbs/40_training.ipynb #13c214ee
 @torch.no_grad()
@@ -180,9 +181,11 @@ def resume_position(batch_in_epoch: int, saved_global_batch: int, global_batch: 
             f"now {global_batch})") if again else ''
     return skip, note
 
-def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
+def train(cfg: TrainConfig | dict, max_steps: int | None = None, untrained_cache=None) -> dict:
     """Train (or resume) the run `cfg.out_dir` and evaluate it; returns the metrics dict also written to metrics.json.
     `max_steps` stops after that many optimisation steps in this call (for tests and timing), checkpointing first.
+    `untrained_cache`: a folder where the test of the untrained networks is kept (`untrained_test`) and read back by
+    runs that start from the same weights on the same test (one process).
     `cfg.nproc` > 1 in a process that torchrun did not start: starts `launch(cfg)` (torchrun, `nproc` processes) and
     returns its metrics. Started by torchrun: this process trains its shard of every global batch (04_distributed)."""
     cfg = validate(cfg)
@@ -203,9 +206,9 @@ def train(cfg: TrainConfig | dict, max_steps: int | None = None) -> dict:
                                have_last=cfg.resume and last.exists())
     if info.is_main: out.mkdir(parents=True, exist_ok=True)
     with run_lock(out) if info.is_main else contextlib.nullcontext():   # one run at a time in a folder
-        return _train(cfg, device, out, max_steps, info)
+        return _train(cfg, device, out, max_steps, info, untrained_cache)
 
-def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: ProcessInfo) -> dict:
+def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: ProcessInfo, untrained_cache=None) -> dict:
     """Helper: `train` in its checked and locked run folder; rank 0 writes and evaluates, every process trains its shard.
     The parts, in order: `_new_run` (seeds, data, networks, optimisers), `_start_or_resume` (the weights and the position
     the run starts from), `_open_run` (config.json, the monitor, the untrained test, log.jsonl), `_train_epochs` (the
@@ -213,6 +216,7 @@ def _train(cfg: TrainConfig, device, out: Path, max_steps: int | None, info: Pro
     if info.is_main: (out / 'checkpoints').mkdir(exist_ok=True)
     if cfg.dry_run: return dry_run(cfg)
     run = _new_run(cfg, device, out, info)
+    run.untrained_cache = untrained_cache
     _start_or_resume(run)
     _open_run(run)
     stopped = _train_epochs(run, max_steps)                   # `max_steps` reached: the history and step saved
@@ -258,6 +262,7 @@ class _Run:
     counts: dict = field(default_factory=dict)
     latest: dict = field(default_factory=dict)
     stop: dict = field(default_factory=lambda: dict(requested=None))
+    untrained_cache: object = None
 
     @property
     def main(self) -> bool: return self.info.is_main                       # rank 0: writes, evaluates, logs
@@ -330,8 +335,7 @@ def _open_run(run: _Run):
     run.mon = RunMonitor(cfg if main else replace(cfg, tensorboard=False), run.out, run.tests, run.step)
     if not run.history and run.tests and cfg.eval_untrained:   # epoch 0: the untrained networks, the reference for "learns"
         if main:
-            run.history.append(dict(epoch=0, step=0, test=evaluate(run.depth_net, run.pose_net, run.tests, cfg, run.device,
-                                                                   cfg.eval_frames)))
+            run.history.append(dict(epoch=0, step=0, test=untrained_test(run)))
             run.mon.test(0, run.history[-1]['test'], run.depth_net, run.device)
         distributed.barrier()
     run.n_batches = batches_per_epoch(cfg, len(run.train_ds), info.world_size)
@@ -339,6 +343,28 @@ def _open_run(run: _Run):
         raise ValueError(f"{len(run.train_ds)} training snippets < the global batch {run.G} ({info.world_size} process(es) x "
                          f"batch_size {cfg.batch_size}); lower batch_size or use fewer processes")
     run.log = open(check_not_a_link(run.out / 'log.jsonl'), 'a') if main else None
+
+def untrained_key(run: _Run) -> str:
+    """Helper: what decides the test of `run`'s untrained networks: a sha256 (16 hex digits) over their weights and buffers,
+    the test sequences (folder, its manifest.json, frames, size), the test's settings and where it runs (device, threads, torch version)."""
+    h, c = hashlib.sha256(), run.cfg
+    for net in (run.depth_net, run.pose_net):
+        for k, v in net.state_dict().items(): h.update(k.encode()); h.update(v.detach().cpu().contiguous().numpy().tobytes())
+    rendered = lambda ds: hashlib.sha256(m.read_bytes()).hexdigest() if (m := ds.root / 'manifest.json').is_file() else None
+    h.update(json.dumps(dict(tests={s: [str(ds.root), rendered(ds), ds.height, ds.width, ds.info[s]['n']] for s, ds in run.tests.items()},
+                             test=[c.eval_frames, c.min_depth, c.max_depth, c.eval_max_depth, c.channels_last],
+                             where=[str(run.device), torch.get_num_threads(), torch.__version__])).encode())
+    return h.hexdigest()[:16]
+
+def untrained_test(run: _Run) -> dict:
+    """Helper: the test of `run`'s untrained networks (history's epoch 0): with `run.untrained_cache`, the one kept there
+    under `untrained_key` when a run wrote it, else evaluated and kept (as JSON holds it); without, evaluated."""
+    path = None if run.untrained_cache is None else Path(run.untrained_cache) / f'{untrained_key(run)}.json'
+    if path is not None and path.is_file(): return json.loads(path.read_text())
+    res = evaluate(run.depth_net, run.pose_net, run.tests, run.cfg, run.device, run.cfg.eval_frames)
+    if path is None: return res
+    path.parent.mkdir(parents=True, exist_ok=True); _write_json(path, res)
+    return json.loads(path.read_text())                         # as JSON holds it: the same kept or read back
 
 def _save_last(run: _Run, epoch: int, batch: int):
     "Helper: rank 0 writes `last.pt`, the state to resume from at batch `batch` (done) of `epoch` (0-based), with the loop's own."
