@@ -17,10 +17,11 @@ from .download import _sha256 as sha256_file
 
 # %% auto #0
 __all__ = ['RECORD_FORMAT', 'RESULTS', 'BENCH_TABLES', 'NOT_MEASURED', 'CURVE_KEYS', 'TERMS', 'LOSS_POINTS', 'TAKEOFF_SOURCE',
-           'MOVED', 'LedgerError', 'record_digest', 'write_record', 'read_record', 'read_ledger', 'config_key',
-           'read_plan', 'cell_id', 'arm_cells', 'plan_cells', 'cell_config', 'fills', 'filled', 'missing_cells', 'pick',
-           'thin_losses', 'whole_test', 'record_from_run', 'record_path', 'run_cell', 'cell_timing', 'run_plan',
-           'source_file', 'takeoff_config', 'import_takeoff', 'import_takeoff_file', 'status_lines']
+           'MOVED', 'AFTER_TAKEOFF', 'LedgerError', 'record_digest', 'write_record', 'read_record', 'read_ledger',
+           'config_key', 'read_plan', 'cell_id', 'arm_cells', 'plan_cells', 'cell_config', 'fills', 'filled',
+           'missing_cells', 'pick', 'thin_losses', 'whole_test', 'record_from_run', 'record_path', 'run_cell',
+           'cell_timing', 'run_plan', 'source_file', 'takeoff_config', 'import_takeoff', 'import_takeoff_file',
+           'status_lines']
 
 # %% ../nbs/52_ledger.ipynb #6f07b693
 RECORD_FORMAT = 1
@@ -254,11 +255,14 @@ def source_file(source: str) -> Path:
     "Helper: the file a record's `imported.source` names, where it lives now (relative to the repository root)."
     return Path(MOVED.get(source, source))
 
+AFTER_TAKEOFF = ('cache_mb',)   # TrainConfig fields added after the take-off runs: their configs (and records) lack them
+
 def takeoff_config(row: str, seed: int) -> dict:
     "Helper: the TrainConfig of a `benchmarks/short_runs.py` take-off run (its --epochs 5 --steps 110, --eval-frames 60)."
-    return asdict(validate(dict(ablation=row, epochs=5, steps_per_epoch=110, eval_frames=60, seed=seed, device='auto',
-                                data_path='data/synthetic', out_dir=f'runs/takeoff/{row}__seed-{seed}', resume=False,
-                                ckpt_every_steps=0, progress=False)))
+    cfg = asdict(validate(dict(ablation=row, epochs=5, steps_per_epoch=110, eval_frames=60, seed=seed, device='auto',
+                               data_path='data/synthetic', out_dir=f'runs/takeoff/{row}__seed-{seed}', resume=False,
+                               ckpt_every_steps=0, progress=False)))
+    return {k: v for k, v in cfg.items() if k not in AFTER_TAKEOFF}
 
 def import_takeoff(takeoff: dict, fingerprints: dict, setting: str = 'main', study: str = '', source: str = TAKEOFF_SOURCE) -> list:
     """Records of the runs of `takeoff` (results/benchmarks/takeoff.json's content) whose spec is a plain Table III row with
