@@ -136,11 +136,11 @@ def cell_parts(records_dir: Path, repo: Path, since: str | None = None) -> dict:
     for g, rows in groups.items():
         out[g] = {}
         for row, cells in sorted(rows.items()):
-            over = [1 - t['steps_s'] / w for _, w, t in cells]
-            out[g][row] = dict(n=len(cells), wall_s=round(statistics.median(w for _, w, _ in cells), 1),
-                               steps=med([t['steps_s'] / w for _, w, t in cells]),
+            steps = [t['steps_s'] / w for _, w, t in cells]          # the overhead of a cell is 1 - its steps' share
+            out[g][row] = dict(n=len(cells), wall_s=round(statistics.median(w for _, w, _ in cells), 1), steps=med(steps),
                                **{k: med([t.get(k, 0.) / w for _, w, t in cells]) for k in CELL_PARTS},
-                               overhead=med(over), overhead_min=round(min(over), 4), overhead_max=round(max(over), 4),
+                               overhead=round(1 - statistics.median(steps), 4), overhead_min=round(1 - max(steps), 4),
+                               overhead_max=round(1 - min(steps), 4),
                                seeds=sorted(s for s, _, _ in cells))
     return out
 
