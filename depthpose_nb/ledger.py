@@ -209,6 +209,7 @@ def run_cell(plan: dict, cell: dict, root=RESULTS, work='runs/ledger', fingerpri
     rec['timing'] = cell_timing(json.loads((out / 'metrics.json').read_text())['history'], t1 - t0, t2 - t1, t3 - t2,
                                 start_step)
     path = write_record(record_path(root, rec), rec)
+    for f in (out / 'checkpoints').glob('epoch_*.pt'): f.unlink()    # read by nothing now: the record has the curve
     log(f"  wrote {path} ({', '.join(f'{k} {v:.0f} s' for k, v in rec['timing'].items() if k.endswith('_s'))}; writing {time.time() - t3:.1f} s)")
     return rec
 
