@@ -46,3 +46,18 @@ def test_a_session_removes_its_temporary_files(tmp_path):
     left = [path for path in made.values() if Path(path).exists()]
     assert not left, f'left behind after the session: {left}'
     assert not next(iter(roots.values())).exists()
+
+
+def test_a_notebook_case_has_its_own_folder_removed_when_it_passes(tmp_path, monkeypatch):
+    import tempfile, pytest
+    from test_notebooks import case_folder, SHARED
+    monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path))          # the session's folder, as gettempdir() gives it
+    with case_folder('01_x') as d:
+        assert d.parent == tmp_path and d.name.startswith('01_x_')
+        for s in SHARED: assert (d / s).is_symlink() and (d / s).resolve() == tmp_path / s
+        (d / 'run').mkdir(); (d / SHARED[0] / 'kept.txt').write_text('rendered once for the session')
+    assert not d.exists(), 'a passing case left its folder'
+    assert (tmp_path / SHARED[0] / 'kept.txt').read_text() == 'rendered once for the session'   # the shared data stays
+    with pytest.raises(AssertionError):
+        with case_folder('02_y') as failed: (failed / 'log.txt').write_text('why it failed'); assert False
+    assert (failed / 'log.txt').exists(), 'a failing case keeps its folder (until the session folder goes)'
