@@ -45,7 +45,7 @@ def power_paired(delta: float, sd: float, n: int, alpha: float = 0.05) -> float:
     if not sd > 0: raise ValueError(f"the spread sd must be > 0, got {sd}")
     df, nc = n - 1, math.sqrt(n) * delta / sd
     q = scipy.stats.t.ppf(1 - alpha / 2, df)
-    return float(scipy.stats.nct.sf(q, df, nc) + scipy.stats.nct.cdf(-q, df, nc))
+    return float(scipy.stats.nct.sf(q, df, nc) + scipy.stats.nct.sf(q, df, -nc))   # P(T > q) + P(T < -q): T_nc ~ -T_-nc
 
 def min_detectable_effect(sd: float, n: int, power: float = 0.8, alpha: float = 0.05) -> float:
     "The smallest |mean difference| that `n` pairs with spread `sd` detect with probability `power` (two-sided, `alpha`)."
