@@ -14,10 +14,10 @@ from .tables import PAPER_TABLES, fmt, markdown_table
 from .study import _html_table, _inline_html, _CSS as study_css
 
 # %% auto #0
-__all__ = ['LOWER_IS_BETTER', 'NAMES', 'PAPER_ROW', 'value', 'paper_effect', 'compare', 'verdict', 'holm_verdicts', 'arm_summary',
-           'study_summary', 'dots_figure', 'curves_figure', 'loss_shares', 'loss_share_figure', 'answer_text',
-           'protocol_rows', 'comparison_table', 'paper_table3', 'state_rows', 'report_sections', 'report_markdown',
-           'report_html', 'render_report', 'main']
+__all__ = ['LOWER_IS_BETTER', 'NAMES', 'PAPER_ROW', 'WARM_SPREAD_RULE', 'value', 'paper_effect', 'compare', 'verdict',
+           'holm_verdicts', 'arm_summary', 'study_summary', 'spread_decision', 'spread_text', 'dots_figure',
+           'curves_figure', 'loss_shares', 'loss_share_figure', 'answer_text', 'protocol_rows', 'comparison_table',
+           'paper_table3', 'state_rows', 'report_sections', 'report_markdown', 'report_html', 'render_report', 'main']
 
 # %% ../nbs/53_study_report.ipynb #13c070f0
 LOWER_IS_BETTER = dict(abs_rel=True, sq_rel=True, rmse=True, rmse_log=True, a1=False, a2=False, a3=False, ate3_mean=True,
@@ -101,11 +101,43 @@ def study_summary(plan: dict, records: list) -> dict:
     "Every arm's summary over the records that fill the plan at its fingerprint, and the ledger's state."
     by_cell = ledger.filled(plan, records, plan['fingerprint'])
     arms = [arm_summary(plan, a, by_cell) for a in plan['arms']]
+    d = spread_decision({a['name']: a for a in arms})
+    if d: next(a for a in arms if a['name'] == 'warm_start')['spread'] = d
     used = list(by_cell.values())
     return dict(plan=plan['name'], fingerprint=plan['fingerprint'], arms=arms, cells=len(ledger.plan_cells(plan)),
                 records=dict(total=len(records), filling=len(used), imported=sum(bool(r.get('imported')) for r in used),
                              other_fingerprints=sorted({r['fingerprint'] for r in records} - {plan['fingerprint']}),
                              commits=sorted({r.get('commit') or '?' for r in used})))
+
+# %% ../nbs/53_study_report.ipynb #bb3fe781
+WARM_SPREAD_RULE = 0.5      # results/plan.json prose.warm_start: warm-started secondary rows if sd(warm) < 0.5 x sd(primary)
+
+def spread_decision(arms: dict, key: str = 'abs_rel', rule: float = WARM_SPREAD_RULE) -> dict | None:
+    """The warm-start arm's decision rule on the summaries `arms` ({name: `arm_summary`}): the paired sd of the `key`
+    difference warm-started ('warm_start') over that from scratch ('primary'). None without both arms; else dict(key,
+    rule, sd_warm, sd_primary, sd_warm_interval, sd_primary_interval, n_warm, n_primary, planned, ratio (None below 2 pairs
+    in either arm), final (the warm arm at its planned n), follow_up (ratio < rule once final, else None))."""
+    if 'warm_start' not in arms or 'primary' not in arms: return None
+    w, p = (next(c for c in arms[a]['comparisons'] if c['key'] == key) for a in ('warm_start', 'primary'))
+    sw, sp = (c['test']['sd'] if c['test'] else None for c in (w, p))
+    ratio = sw / sp if sw is not None and sp else None
+    final = bool(w['planned']) and w['n'] >= w['planned']
+    return dict(key=key, rule=rule, sd_warm=sw, sd_primary=sp, sd_warm_interval=w.get('sd_interval'),
+                sd_primary_interval=p.get('sd_interval'), n_warm=w['n'], n_primary=p['n'], planned=w['planned'], ratio=ratio,
+                final=final, follow_up=(ratio < rule) if final and ratio is not None else None)
+
+def spread_text(d: dict) -> str:
+    "Helper: the report's paragraph on `spread_decision`'s result `d`."
+    name = NAMES.get(d['key'], d['key'])
+    rule = (f"Decision rule (pre-registered): the secondary rows are run warm-started too if the paired sd of the {name} "
+            f"difference here is below {d['rule']:g} x the primary arm's (from scratch)")
+    if d['ratio'] is None: return rule + f"; {d['n_warm']} of {d['planned']} warm pairs so far, no spread yet."
+    ci = lambda iv: f" [{iv[0]:.4f}, {iv[1]:.4f}]" if iv else ''
+    s = (f"{rule}. Paired sd: {d['sd_warm']:.4f}{ci(d['sd_warm_interval'])} warm-started (n = {d['n_warm']}) against "
+         f"{d['sd_primary']:.4f}{ci(d['sd_primary_interval'])} from scratch (n = {d['n_primary']}): ratio {d['ratio']:.2f}. ")
+    if not d['final']: return s + f"*Interim*: the rule is applied at n = {d['planned']} warm pairs."
+    return s + ("**Met**: a follow-up plan runs the secondary rows warm-started as well." if d['follow_up'] else
+                "**Not met**: the secondary rows stay from scratch (a warm start does not make the comparisons cheaper here).")
 
 # %% ../nbs/53_study_report.ipynb #12cfdb4b
 def _png(fig) -> bytes:
@@ -270,7 +302,11 @@ def report_sections(plan: dict, summary: dict, by_cell: dict, code_fp: str, figu
                             'warm_start': 'A common warm start (the analog of pretrained initialisation)'}[name]),
                     ('p', plan.get('prose', {}).get(name, '')),
                     ('table', comparison_table(a['comparisons'], holm_label)),
+                    ('p', spread_text(a['spread']) if a.get('spread') else ''),
                     ('figure', (f'{name}_dots', f'{name}: per-seed differences'))]
+            if name == 'budget':
+                out.append(('figure', ('budget_curves', f"The budget curve: test AbsRel against training step ({a['setting']} setting; "
+                                                         "band: lowest to highest seed)")))
     out += [('h2', 'Learning curves'), ('figure', ('curves', 'Test AbsRel against training step (main setting; band: lowest to highest seed)')),
             ('h2', 'Does λ·L move the objective?'),
             ('p', "The share of each term, weight × value, in the sum of the weighted terms of the objective as the run logged it "
@@ -347,6 +383,7 @@ def render_report(root=ledger.RESULTS, out_dir=None, code_fp: str | None = None)
     arms = {a['name']: a for a in summary['arms']}
     figs = {f'{n}_dots': dots_figure(a['comparisons']) for n, a in arms.items()}
     figs['curves'] = curves_figure(used, ['baseline', 'full'], 'main')
+    if 'budget' in arms: figs['budget_curves'] = curves_figure(used, ['baseline', 'full'], arms['budget']['setting'])
     figs['loss_shares'] = loss_share_figure(loss_shares(used, 'full', 'main'), 'full')
     figs = {k: v for k, v in figs.items() if v}
     for k, v in figs.items(): atomic_write(out / f'{k}.png', v)
