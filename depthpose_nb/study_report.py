@@ -257,7 +257,7 @@ def comparison_table(comps: list, holm_label: str) -> list:
         t, si = c['test'], c.get('sd_interval')
         rows.append([_label(c), f"{c['n']} / {c['planned']}", _ci(c, 4 if 'ate' in c['key'] else 3),
                      '–' if t is None else f"{t['sd']:.4f} [{si[0]:.4f}, {si[1]:.4f}]" if si else f"{t['sd']:.4f}",
-                     '–' if t is None else f"{t['p']:.3g}", fmt(c.get('p_holm'), 3), c.get('verdict', '–'),
+                     '–' if t is None else f"{t['p']:.3g}", '–' if c.get('p_holm') is None else f"{c['p_holm']:.3g}", c.get('verdict', '–'),
                      fmt(c.get('paper_delta'), 4, True), f"{fmt(c.get('mde80'), 4)} / {fmt(c.get('mde80_planned'), 4)}",
                      str(c.get('pairs_for_paper') or ('–' if c.get('paper_delta') is None else '> 100,000'))])
     return rows
