@@ -259,7 +259,7 @@ def comparison_table(comps: list, holm_label: str) -> list:
                      '–' if t is None else f"{t['sd']:.4f} [{si[0]:.4f}, {si[1]:.4f}]" if si else f"{t['sd']:.4f}",
                      '–' if t is None else f"{t['p']:.3g}", '–' if c.get('p_holm') is None else f"{c['p_holm']:.3g}", c.get('verdict', '–'),
                      fmt(c.get('paper_delta'), 4, True), f"{fmt(c.get('mde80'), 4)} / {fmt(c.get('mde80_planned'), 4)}",
-                     str(c.get('pairs_for_paper') or ('–' if c.get('paper_delta') is None else '> 100,000'))])
+                     '–' if t is None or c.get('paper_delta') is None else str(c.get('pairs_for_paper') or '> 100,000')])
     return rows
 
 def paper_table3(summary: dict, by_cell: dict, setting: str) -> list:
