@@ -249,6 +249,10 @@ def protocol_rows(plan: dict) -> list:
     "Helper: the protocol-and-deviations table (header first) from the plan's `protocol` list."
     return [['', 'this study', 'the paper']] + [[p['what'], p['here'], p['paper']] for p in plan.get('protocol', [])]
 
+def _p(p) -> str:
+    "Helper: a p-value as the tables give it, 3 significant digits ('–' for None)."
+    return '–' if p is None else f'{p:.3g}'
+
 def comparison_table(comps: list, holm_label: str) -> list:
     head = ['comparison', 'n / planned', 'Δ mean [95 % CI]', 'sd of Δ [95 % CI]', 'p', holm_label, 'verdict',
             "paper's Δ at our scale", 'MDE 80 % (now / planned n)', "pairs for the paper's Δ"]
@@ -257,7 +261,7 @@ def comparison_table(comps: list, holm_label: str) -> list:
         t, si = c['test'], c.get('sd_interval')
         rows.append([_label(c), f"{c['n']} / {c['planned']}", _ci(c, 4 if 'ate' in c['key'] else 3),
                      '–' if t is None else f"{t['sd']:.4f} [{si[0]:.4f}, {si[1]:.4f}]" if si else f"{t['sd']:.4f}",
-                     '–' if t is None else f"{t['p']:.3g}", '–' if c.get('p_holm') is None else f"{c['p_holm']:.3g}", c.get('verdict', '–'),
+                     _p(t['p'] if t else None), _p(c.get('p_holm')), c.get('verdict', '–'),
                      fmt(c.get('paper_delta'), 4, True), f"{fmt(c.get('mde80'), 4)} / {fmt(c.get('mde80_planned'), 4)}",
                      '–' if t is None or c.get('paper_delta') is None else str(c.get('pairs_for_paper') or '> 100,000')])
     return rows
