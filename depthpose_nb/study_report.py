@@ -14,10 +14,11 @@ from .tables import PAPER_TABLES, fmt, markdown_table
 from .study import _html_table, _inline_html, _CSS as study_css
 
 # %% auto #0
-__all__ = ['LOWER_IS_BETTER', 'NAMES', 'PAPER_ROW', 'WARM_SPREAD_RULE', 'value', 'paper_effect', 'compare', 'verdict',
-           'holm_verdicts', 'arm_summary', 'study_summary', 'spread_decision', 'spread_text', 'dots_figure',
-           'curves_figure', 'loss_shares', 'loss_share_figure', 'answer_text', 'protocol_rows', 'comparison_table',
-           'paper_table3', 'state_rows', 'report_sections', 'report_markdown', 'report_html', 'render_report', 'main']
+__all__ = ['LOWER_IS_BETTER', 'NAMES', 'PAPER_ROW', 'WARM_SPREAD_RULE', 'ERRATA_ROOTS', 'value', 'paper_effect', 'compare',
+           'verdict', 'holm_verdicts', 'arm_summary', 'study_summary', 'spread_decision', 'spread_text', 'dots_figure',
+           'curves_figure', 'loss_shares', 'loss_share_figure', 'corrected_plan', 'errata_rows', 'answer_text',
+           'protocol_rows', 'comparison_table', 'paper_table3', 'setting_text', 'ledger_text', 'state_rows',
+           'report_sections', 'report_markdown', 'report_html', 'render_report', 'main']
 
 # %% ../nbs/53_study_report.ipynb #13c070f0
 LOWER_IS_BETTER = dict(abs_rel=True, sq_rel=True, rmse=True, rmse_log=True, a1=False, a2=False, a3=False, ate3_mean=True,
@@ -103,9 +104,11 @@ def study_summary(plan: dict, records: list) -> dict:
     arms = [arm_summary(plan, a, by_cell) for a in plan['arms']]
     d = spread_decision({a['name']: a for a in arms})
     if d: next(a for a in arms if a['name'] == 'warm_start')['spread'] = d
-    used = list(by_cell.values())
+    used, warm = list(by_cell.values()), plan.get('warm_start')
     return dict(plan=plan['name'], fingerprint=plan['fingerprint'], arms=arms, cells=len(ledger.plan_cells(plan)),
                 records=dict(total=len(records), filling=len(used), imported=sum(bool(r.get('imported')) for r in used),
+                             warm_checkpoint=int(bool(warm) and any(ledger.cell_id(r['cell']) == ledger.cell_id(warm)
+                                                                    and r['fingerprint'] == plan['fingerprint'] for r in records)),
                              other_fingerprints=sorted({r['fingerprint'] for r in records} - {plan['fingerprint']}),
                              commits=sorted({r.get('commit') or '?' for r in used})))
 
@@ -213,6 +216,41 @@ def loss_share_figure(shares: dict, row: str) -> bytes | None:
     fig.tight_layout()
     return _png(fig)
 
+# %% ../nbs/53_study_report.ipynb #6fb66bb3
+ERRATA_ROOTS = ('protocol', 'prose', 'arms')   # the plan's texts an erratum may correct: never its settings or its design
+
+def _erratum_text(plan: dict, where: list) -> tuple:
+    "Helper: (container, key) of the text at `where` in `plan` (a list's dicts found by index or by their 'what' or 'name')."
+    if not where or where[0] not in ERRATA_ROOTS or (where[0] == 'arms' and where[-1] != 'question'):
+        raise ledger.LedgerError(f"erratum at {where}: only the plan's prose, protocol texts and arms' questions can be corrected "
+                                 f"(paths under {', '.join(ERRATA_ROOTS)}; an arm's: ['arms', NAME, 'question'])")
+    node, box, key = plan, None, None
+    for part in where:
+        named = lambda: next((j for j, e in enumerate(node) if isinstance(e, dict) and part in (e.get('what'), e.get('name'))), None)
+        if isinstance(node, dict) and not isinstance(part, int) and part in node: box, key = node, part
+        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node): box, key = node, part
+        elif isinstance(node, list) and named() is not None: box, key = node, named()
+        else: raise ledger.LedgerError(f"erratum at {where}: the plan has no text there ({part!r} not found)")
+        node = box[key]
+    if not isinstance(node, str): raise ledger.LedgerError(f"erratum at {where}: the plan has no text there (not a text)")
+    return box, key
+
+def corrected_plan(plan: dict) -> dict:
+    """The plan as the report shows it: a copy of `plan` with each of `plan['errata']` applied (its `registered` words
+    replaced by its `corrected` ones in the text at `where`); `plan` itself is left as registered."""
+    out = json.loads(json.dumps(plan))
+    for e in plan.get('errata', []):
+        box, key = _erratum_text(out, e['where'])
+        if e['registered'] not in box[key]:
+            raise ledger.LedgerError(f"erratum at {e['where']}: the registered text does not contain {e['registered']!r}")
+        box[key] = box[key].replace(e['registered'], e['corrected'])
+    return out
+
+def errata_rows(plan: dict) -> list:
+    "Helper: the errata table (header first): where, the registered words, the corrected words, why, when."
+    return [['where', 'registered', 'corrected', 'why', 'date']] + [
+        [' / '.join(map(str, e['where'])), e['registered'], e['corrected'], e['why'], e['date']] for e in plan.get('errata', [])]
+
 # %% ../nbs/53_study_report.ipynb #1df787ce
 def _ci(c: dict, nd=3) -> str:
     t = c['test']
@@ -275,6 +313,24 @@ def paper_table3(summary: dict, by_cell: dict, setting: str) -> list:
         rows.append([r['ablation'], f"{r['abs_rel']:.3f}", f"{r['sq_rel']:.3f}", f"{r['rmse']:.3f}", f"{r['a1']:.3f}", m('abs_rel'), m('a1')])
     return rows
 
+def setting_text(plan: dict, setting: str) -> str:
+    "Helper: the first screen's line on what the answer was measured on: the primary setting's own description."
+    what = plan['settings'][setting].get('_what')
+    return (f"Measured on the package's rendered synthetic driving benchmark, not on KITTI ({setting} setting: {what}); the "
+            "absolute numbers are not the paper's (the protocol below).") if what else ''
+
+def ledger_text(plan: dict, summary: dict) -> str:
+    "Helper: the first screen's line on the ledger: what its records are (filling cells, the warm start's checkpoint, the rest)."
+    rec = summary['records']
+    parts = [f"{rec['filling']} fill {rec['filling']} of the plan's {summary['cells']} cells (`{plan['name']}`, numerics "
+             f"`{plan['fingerprint']}`; {rec['imported']} of them imported take-off runs, whose commits compute the plan's numerics)"]
+    if rec.get('warm_checkpoint'):
+        parts.append(f"1 is the warm-start arm's shared checkpoint run ({ledger.cell_id(plan['warm_start'])}), which every warm record names")
+    other = rec['total'] - rec['filling'] - rec.get('warm_checkpoint', 0)
+    if other: parts.append(f"{other} {'enters' if other == 1 else 'enter'} no statistic (made at other numerics, or a cell recorded again)")
+    return (f"Ledger: {rec['total']} records: " + '; '.join(parts) + ". Cells filled per arm (arms share cells): "
+            + ', '.join(f"{a['name']} {a['filled']}/{a['cells']}" for a in summary['arms']) + '.')
+
 def state_rows(summary: dict) -> list:
     return [['arm', 'cells filled / planned', 'question']] + [[a['name'], f"{a['filled']} / {a['cells']}", a['question']] for a in summary['arms']]
 
@@ -289,14 +345,15 @@ def report_sections(plan: dict, summary: dict, by_cell: dict, code_fp: str, figu
                               "numerics (register a new plan, `depthpose-study run`) before reading them as this code's results."))
     out += [('h1', 'Does the paper\'s method beat its baseline? The pre-registered study'),
             ('box', answer_text(prim) if prim else ['The plan has no primary arm.']),
-            ('p', f"Ledger: {rec['filling']} records fill {rec['filling']} of the plan's {summary['cells']} cells (`{plan['name']}`, "
-                  f"numerics `{plan['fingerprint']}`); {rec['imported']} of them are imported take-off runs, whose commits compute "
-                  f"the plan's numerics. Cells filled per arm (arms share cells): "
-                  + ', '.join(f"{a['name']} {a['filled']}/{a['cells']}" for a in summary['arms']) + '.'),
+            ('p', setting_text(plan, prim['setting']) if prim else ''),
+            ('p', ledger_text(plan, summary)),
             ('h2', 'Protocol, and where it departs from the paper'),
             ('text_table', protocol_rows(plan)),
+            ('p', f"The plan's texts as registered, with the {len(plan['errata'])} errata listed under 'Errata to the plan's prose' "
+                  "applied." if plan.get('errata') else ''),
             ('h2', 'Primary comparison (pre-registered)'),
             ('p', plan.get('prose', {}).get('primary', '')),
+            ('p', f"Disclosure: {plan['prose']['disclosure']}" if plan.get('prose', {}).get('disclosure') else ''),
             ('table', comparison_table(prim['comparisons'], 'p (Holm, primary metrics)')) if prim else ('p', ''),
             ('figure', ('primary_dots', 'Primary: per-seed differences'))]
     for name, holm_label in (('secondary', 'p (Holm, rows)'), ('budget', 'p (unadjusted)'), ('warm_start', 'p (Holm)')):
@@ -328,6 +385,8 @@ def report_sections(plan: dict, summary: dict, by_cell: dict, code_fp: str, figu
                        for r in PAPER_TABLES['II']]),
             ('h2', 'What this study cannot show'),
             ('box', plan.get('prose', {}).get('cannot', [])),
+            ('h2', "Errata to the plan's prose") if plan.get('errata') else ('p', ''),
+            ('text_table', errata_rows(plan)) if plan.get('errata') else ('p', ''),
             ('h2', 'The ledger'),
             ('table', state_rows(summary)),
             ('p', f"Records in the ledger: {rec['total']}; filling the plan: {rec['filling']}; at other fingerprints (history, in no "
@@ -379,7 +438,7 @@ def render_report(root=ledger.RESULTS, out_dir=None, code_fp: str | None = None)
     """Render `root/report/` (report.json, report.md, report.html, the figures as PNG) from `root/plan.json` and the
     ledger `root/records` alone; `code_fp` default `numerics.fingerprint()` (the banner's other side). Returns the paths."""
     root = Path(root); out = Path(out_dir or root / 'report')
-    plan, records = ledger.read_plan(root / 'plan.json'), ledger.read_ledger(root)
+    plan, records = corrected_plan(ledger.read_plan(root / 'plan.json')), ledger.read_ledger(root)   # the plan as corrected
     code_fp = code_fp or numerics.fingerprint()
     summary = study_summary(plan, records)
     by_cell = ledger.filled(plan, records, plan['fingerprint'])

@@ -46,3 +46,33 @@ def test_readme_status_quotes_the_primary_answer():
     readme = (ROOT / 'README.md').read_text()
     assert want in readme, f'the README status line should read {want}'
     assert ('an interim estimate' in readme) == (c['n'] < c['planned'])
+
+
+
+def test_the_plan_as_reported_states_the_updates_the_code_makes():
+    """Where the plan, as the report shows it (the registered text with its errata), says how many of a run's steps update
+    each network of `full` ("N of the M updates"), N and M are what `study.updates_per_network` counts for `full` in the
+    setting it describes: the protocol table the primary arm's, an arm's question that arm's."""
+    import re
+    from depthpose_nb import study
+    plan = ledger.read_plan(RESULTS / 'plan.json')
+    shown = study_report.corrected_plan(plan)
+    arm = {a['name']: a for a in shown['arms']}
+    texts = [(arm['primary']['setting'], p['here']) for p in shown['protocol']] + [(a['setting'], a['question']) for a in shown['arms']]
+    claims = [(setting, int(n.replace(',', '')), int(m.replace(',', ''))) for setting, t in texts
+              for n, m in re.findall(r'(\d[\d,]*) of (?:the |its )?(\d[\d,]*) updates', t)]
+    assert {s for s, _, _ in claims} >= {'main', 'long'}, 'the plan no longer says how many updates full gives each network'
+    for setting, n, m in claims:
+        cfg = ledger.cell_config(plan, dict(setting=setting, row='full', seed=0))
+        made = (study.updates_per_network(cfg), cfg.epochs * cfg.steps_per_epoch)
+        assert made == (dict(depth=n, pose=n), m), f"the plan says {n} of {m} updates ({setting}); the code makes {made}"
+
+
+def test_the_plan_as_reported_states_the_pairs_the_report_computes():
+    "The 'cannot' prose (as corrected) quotes the primary arm's measured sd of Δ AbsRel and the pairs the paper's Δ needs."
+    plan = study_report.corrected_plan(ledger.read_plan(RESULTS / 'plan.json'))
+    rep = json.loads((RESULTS / 'report' / 'report.json').read_text())
+    c = next(c for c in rep['arms'][0]['comparisons'] if c['key'] == 'abs_rel')
+    assert c['n'] == c['planned']
+    want = f"(sd {c['test']['sd']:.3f} at n = {c['n']}) that needs {c['pairs_for_paper']} pairs at 80 % power"
+    assert any(want in t for t in plan['prose']['cannot']), want
