@@ -316,8 +316,8 @@ def paper_table3(summary: dict, by_cell: dict, setting: str) -> list:
 def setting_text(plan: dict, setting: str) -> str:
     "Helper: the first screen's line on what the answer was measured on: the primary setting's own description."
     what = plan['settings'][setting].get('_what')
-    return (f"Measured on the package's rendered synthetic driving benchmark, not on KITTI ({setting} setting: {what}); the "
-            "absolute numbers are not the paper's (the protocol below).") if what else ''
+    return (f"Measured on the package's rendered synthetic driving benchmark, not on KITTI; {setting} setting: {what}. The "
+            "absolute numbers are not the paper's (see the protocol below).") if what else ''
 
 def ledger_text(plan: dict, summary: dict) -> str:
     "Helper: the first screen's line on the ledger: what its records are (filling cells, the warm start's checkpoint, the rest)."
