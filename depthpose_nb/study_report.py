@@ -398,7 +398,7 @@ def report_sections(plan: dict, summary: dict, by_cell: dict, code_fp: str, figu
 # %% ../nbs/53_study_report.ipynb #324c134f
 _CSS = study_css + """
 .banner{background:#fde2e1;border:2px solid #c0392b;padding:0.8em 1em;font-weight:600;margin-bottom:1em}
-td{white-space:normal;vertical-align:top}.text td{text-align:left}
+td{white-space:normal;vertical-align:top}.text td,.text th{text-align:left}
 .box{background:#eef5fb;border-left:5px solid #2f6fa7;padding:0.5em 1em;margin:1em 0}.box p{margin:0.5em 0}"""
 
 def _md_inline(text: str) -> str:
