@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from . import ledger, numerics, stats
+from .config import TrainConfig
 from .files import atomic_write
 from .tables import PAPER_TABLES, fmt, markdown_table
 from .study import _html_table, _inline_html, _CSS as study_css
@@ -107,8 +108,9 @@ def study_summary(plan: dict, records: list) -> dict:
     used, warm = list(by_cell.values()), plan.get('warm_start')
     return dict(plan=plan['name'], fingerprint=plan['fingerprint'], arms=arms, cells=len(ledger.plan_cells(plan)),
                 records=dict(total=len(records), filling=len(used), imported=sum(bool(r.get('imported')) for r in used),
-                             warm_checkpoint=int(bool(warm) and any(ledger.cell_id(r['cell']) == ledger.cell_id(warm)
-                                                                    and r['fingerprint'] == plan['fingerprint'] for r in records)),
+                             warm_checkpoint=int(bool(warm) and ledger.cell_id(warm) not in by_cell and any(
+                                 ledger.cell_id(r['cell']) == ledger.cell_id(warm) and r['fingerprint'] == plan['fingerprint']
+                                 for r in records)),
                              other_fingerprints=sorted({r['fingerprint'] for r in records} - {plan['fingerprint']}),
                              commits=sorted({r.get('commit') or '?' for r in used})))
 
@@ -236,20 +238,23 @@ def _erratum_text(plan: dict, where: list) -> tuple:
     return box, key
 
 def corrected_plan(plan: dict) -> dict:
-    """The plan as the report shows it: a copy of `plan` with each of `plan['errata']` applied (its `registered` words
-    replaced by its `corrected` ones in the text at `where`); `plan` itself is left as registered."""
+    """The plan as the report shows it: a copy of `plan` with each of `plan['errata']` applied in turn (its `registered`
+    words, which must occur exactly once in the text at `where` as the errata before it left it, replaced by its
+    `corrected` ones); `plan` itself is left as registered."""
     out = json.loads(json.dumps(plan))
     for e in plan.get('errata', []):
         box, key = _erratum_text(out, e['where'])
-        if e['registered'] not in box[key]:
-            raise ledger.LedgerError(f"erratum at {e['where']}: the registered text does not contain {e['registered']!r}")
+        if box[key].count(e['registered']) != 1:
+            raise ledger.LedgerError(f"erratum at {e['where']}: the registered text contains {e['registered']!r} "
+                                     f"{box[key].count(e['registered'])} times, not once")
         box[key] = box[key].replace(e['registered'], e['corrected'])
     return out
 
 def errata_rows(plan: dict) -> list:
     "Helper: the errata table (header first): where, the registered words, the corrected words, why, when."
     return [['where', 'registered', 'corrected', 'why', 'date']] + [
-        [' / '.join(map(str, e['where'])), e['registered'], e['corrected'], e['why'], e['date']] for e in plan.get('errata', [])]
+        [' / '.join(f'item {w + 1}' if isinstance(w, int) else w for w in e['where']), e['registered'], e['corrected'], e['why'],
+         e['date']] for e in plan.get('errata', [])]
 
 # %% ../nbs/53_study_report.ipynb #1df787ce
 def _ci(c: dict, nd=3) -> str:
@@ -314,19 +319,22 @@ def paper_table3(summary: dict, by_cell: dict, setting: str) -> list:
     return rows
 
 def setting_text(plan: dict, setting: str) -> str:
-    "Helper: the first screen's line on what the answer was measured on: the primary setting's own description."
-    what = plan['settings'][setting].get('_what')
-    return (f"Measured on the package's rendered synthetic driving benchmark, not on KITTI; {setting} setting: {what}. The "
-            "absolute numbers are not the paper's (see the protocol below).") if what else ''
+    "Helper: the first screen's line on what the answer was measured on: the primary setting's data and own description."
+    st = plan['settings'][setting]
+    what, data = st.get('_what'), st.get('dataset', TrainConfig.dataset)
+    if not what: return ''
+    where = ("the package's rendered synthetic driving benchmark, not on KITTI" if data == 'synthetic' else f"dataset `{data}`")
+    return f"Measured on {where}; {setting} setting: {what}. The absolute numbers are not the paper's (see the protocol below)."
 
 def ledger_text(plan: dict, summary: dict) -> str:
     "Helper: the first screen's line on the ledger: what its records are (filling cells, the warm start's checkpoint, the rest)."
     rec = summary['records']
-    parts = [f"{rec['filling']} fill {rec['filling']} of the plan's {summary['cells']} cells (`{plan['name']}`, numerics "
-             f"`{plan['fingerprint']}`; {rec['imported']} of them imported take-off runs, whose commits compute the plan's numerics)"]
+    parts = [f"{rec['filling']} fill one cell each ({rec['filling']} of the plan's {summary['cells']} cells; `{plan['name']}`, numerics "
+             f"`{plan['fingerprint']}`" + (f"; {rec['imported']} of them imported take-off runs, whose commits compute the plan's "
+                                          "numerics" if rec['imported'] else '') + ')']
     if rec.get('warm_checkpoint'):
-        parts.append(f"1 is the warm-start arm's shared checkpoint run ({ledger.cell_id(plan['warm_start'])}), which every warm record names")
-    other = rec['total'] - rec['filling'] - rec.get('warm_checkpoint', 0)
+        parts.append(f"1 is the warm-start arm's shared checkpoint run ({ledger.cell_id(plan['warm_start'])}), which the warm cells start from")
+    other = max(rec['total'] - rec['filling'] - rec.get('warm_checkpoint', 0), 0)
     if other: parts.append(f"{other} {'enters' if other == 1 else 'enter'} no statistic (made at other numerics, or a cell recorded again)")
     return (f"Ledger: {rec['total']} records: " + '; '.join(parts) + ". Cells filled per arm (arms share cells): "
             + ', '.join(f"{a['name']} {a['filled']}/{a['cells']}" for a in summary['arms']) + '.')
@@ -389,7 +397,8 @@ def report_sections(plan: dict, summary: dict, by_cell: dict, code_fp: str, figu
             ('text_table', errata_rows(plan)) if plan.get('errata') else ('p', ''),
             ('h2', 'The ledger'),
             ('table', state_rows(summary)),
-            ('p', f"Records in the ledger: {rec['total']}; filling the plan: {rec['filling']}; at other fingerprints (history, in no "
+            ('p', f"Records in the ledger: {rec['total']}; filling the plan: {rec['filling']}; the warm start's checkpoint run: "
+                  f"{rec.get('warm_checkpoint', 0)}; at other fingerprints (history, in no "
                   f"statistic): {', '.join(rec['other_fingerprints']) or 'none'}. Commits of the records used: {', '.join(rec['commits'])}."),
             ('h2', 'How to reproduce'),
             ('pre', plan.get('prose', {}).get('reproduce', 'depthpose-study status; depthpose-study run; depthpose-study report'))]

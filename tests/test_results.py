@@ -66,13 +66,18 @@ def test_the_plan_as_reported_states_the_updates_the_code_makes():
         cfg = ledger.cell_config(plan, dict(setting=setting, row='full', seed=0))
         made = (study.updates_per_network(cfg), cfg.epochs * cfg.steps_per_epoch)
         assert made == (dict(depth=n, pose=n), m), f"the plan says {n} of {m} updates ({setting}); the code makes {made}"
+    u = {s: study.updates_per_network(ledger.cell_config(plan, dict(setting=s, row='full', seed=0)))['depth'] for s in plan['settings']}
+    assert f"{u['warm']} in the warm setting" in next(p['here'] for p in shown['protocol'] if p['what'] == 'alternation')
+    assert f", {u['main']} of 550 in the main one)" in arm['budget']['question']
 
 
 def test_the_plan_as_reported_states_the_pairs_the_report_computes():
-    "The 'cannot' prose (as corrected) quotes the primary arm's measured sd of Δ AbsRel and the pairs the paper's Δ needs."
+    """The 'cannot' prose (as corrected) quotes what the primary arm measured: the sd of Δ AbsRel, the pairs the paper's Δ
+    needs, the paper's Δ at our baseline's mean."""
     plan = study_report.corrected_plan(ledger.read_plan(RESULTS / 'plan.json'))
     rep = json.loads((RESULTS / 'report' / 'report.json').read_text())
-    c = next(c for c in rep['arms'][0]['comparisons'] if c['key'] == 'abs_rel')
+    c = next(c for c in next(a for a in rep['arms'] if a['name'] == 'primary')['comparisons'] if c['key'] == 'abs_rel')
     assert c['n'] == c['planned']
-    want = f"(sd {c['test']['sd']:.3f} at n = {c['n']}) that needs {c['pairs_for_paper']} pairs at 80 % power"
-    assert any(want in t for t in plan['prose']['cannot']), want
+    for want in (f"(sd {c['test']['sd']:.3f} at n = {c['n']}) that needs {c['pairs_for_paper']} pairs at 80 % power",
+                 f"({c['paper_delta']:+.4f} at our baseline's measured mean, {c['base_mean']:.3f})"):
+        assert any(want in t for t in plan['prose']['cannot']), want
