@@ -19,7 +19,7 @@ __all__ = ['LOWER_IS_BETTER', 'NAMES', 'PAPER_ROW', 'WARM_SPREAD_RULE', 'ERRATA_
            'verdict', 'holm_verdicts', 'arm_summary', 'study_summary', 'spread_decision', 'spread_text', 'dots_figure',
            'curves_figure', 'loss_shares', 'loss_share_figure', 'corrected_plan', 'errata_rows', 'answer_text',
            'protocol_rows', 'comparison_table', 'paper_table3', 'setting_text', 'ledger_text', 'state_rows',
-           'report_sections', 'report_markdown', 'report_html', 'render_report', 'main']
+           'closing_sections', 'report_sections', 'report_markdown', 'report_html', 'render_report', 'main']
 
 # %% ../nbs/53_study_report.ipynb #13c070f0
 LOWER_IS_BETTER = dict(abs_rel=True, sq_rel=True, rmse=True, rmse_log=True, a1=False, a2=False, a3=False, ate3_mean=True,
@@ -342,10 +342,40 @@ def ledger_text(plan: dict, summary: dict) -> str:
 def state_rows(summary: dict) -> list:
     return [['arm', 'cells filled / planned', 'question']] + [[a['name'], f"{a['filled']} / {a['cells']}", a['question']] for a in summary['arms']]
 
+def closing_sections(plan: dict, summary: dict, by_cell: dict, figures: dict) -> list:
+    "Helper: the report's sections after the arms: learning curves, loss shares, the paper's tables, limits, errata, ledger, reproduction."
+    rec = summary['records']
+    return [('h2', 'Learning curves'), ('figure', ('curves', 'Test AbsRel against training step (main setting; band: lowest to highest seed)')),
+            ('h2', 'Does λ·L move the objective?'),
+            ('p', "The share of each term, weight × value, in the sum of the weighted terms of the objective as the run logged it "
+                  "(mean over the records with loss curves; imported records have none)."),
+            ('figure', ('loss_shares', 'Weighted loss terms of full over training')) if 'loss_shares' in figures else
+            ('p', '*No record used here has loss curves yet*: the imported take-off runs kept none; every run of the ledger records them.'),
+            ('h2', "The paper's tables beside ours"),
+            ('p', "Absolute values are not comparable: the paper trains ~200,000 steps at 640x192 from ImageNet weights on KITTI and "
+                  "tests on the Eigen split's 697 real images; this study trains 550 steps at 320x96 from random weights on a rendered "
+                  "benchmark and tests on its two test sequences. What can be compared is the direction and relative size of a "
+                  "row's change against the baseline, which is what the comparisons above test."),
+            ('table', paper_table3(summary, by_cell, 'main')),
+            ('table', [['Table II (ATE, m)', 'seq 09', 'seq 10', 'frames']] +
+                      [[r['method'], f"{r['seq09'][0]:.3f} ± {r['seq09'][1]:.3f}", f"{r['seq10'][0]:.3f} ± {r['seq10'][1]:.3f}", str(r['frames'])]
+                       for r in PAPER_TABLES['II']]),
+            ('h2', 'What this study cannot show'),
+            ('box', plan.get('prose', {}).get('cannot', [])),
+            ('h2', "Errata to the plan's prose") if plan.get('errata') else ('p', ''),
+            ('text_table', errata_rows(plan)) if plan.get('errata') else ('p', ''),
+            ('h2', 'The ledger'),
+            ('table', state_rows(summary)),
+            ('p', f"Records in the ledger: {rec['total']}; filling the plan: {rec['filling']}; the warm start's checkpoint run: "
+                  f"{rec.get('warm_checkpoint', 0)}; at other fingerprints (history, in no "
+                  f"statistic): {', '.join(rec['other_fingerprints']) or 'none'}. Commits of the records used: {', '.join(rec['commits'])}."),
+            ('h2', 'How to reproduce'),
+            ('pre', plan.get('prose', {}).get('reproduce', 'depthpose-study status; depthpose-study run; depthpose-study report'))]
+
 def report_sections(plan: dict, summary: dict, by_cell: dict, code_fp: str, figures: dict) -> list:
     "Helper: the report as (kind, content) pairs: 'banner', 'h1', 'h2', 'p', 'box' (list of paragraphs), 'table', 'text_table', 'figure', 'pre'."
     arms = {a['name']: a for a in summary['arms']}
-    prim = arms.get('primary'); rec = summary['records']
+    prim = arms.get('primary')
     out = []
     if code_fp != plan['fingerprint']:
         out.append(('banner', f"Measured at numerics {plan['fingerprint']}; the code now computes {code_fp}. These records "
@@ -376,32 +406,7 @@ def report_sections(plan: dict, summary: dict, by_cell: dict, code_fp: str, figu
             if name == 'budget':
                 out.append(('figure', ('budget_curves', f"The budget curve: test AbsRel against training step ({a['setting']} setting; "
                                                          "band: lowest to highest seed)")))
-    out += [('h2', 'Learning curves'), ('figure', ('curves', 'Test AbsRel against training step (main setting; band: lowest to highest seed)')),
-            ('h2', 'Does λ·L move the objective?'),
-            ('p', "The share of each term, weight × value, in the sum of the weighted terms of the objective as the run logged it "
-                  "(mean over the records with loss curves; imported records have none)."),
-            ('figure', ('loss_shares', 'Weighted loss terms of full over training')) if 'loss_shares' in figures else
-            ('p', '*No record used here has loss curves yet*: the imported take-off runs kept none; every run of the ledger records them.'),
-            ('h2', "The paper's tables beside ours"),
-            ('p', "Absolute values are not comparable: the paper trains ~200,000 steps at 640x192 from ImageNet weights on KITTI and "
-                  "tests on the Eigen split's 697 real images; this study trains 550 steps at 320x96 from random weights on a rendered "
-                  "benchmark and tests on its two test sequences. What can be compared is the direction and relative size of a "
-                  "row's change against the baseline, which is what the comparisons above test."),
-            ('table', paper_table3(summary, by_cell, 'main')),
-            ('table', [['Table II (ATE, m)', 'seq 09', 'seq 10', 'frames']] +
-                      [[r['method'], f"{r['seq09'][0]:.3f} ± {r['seq09'][1]:.3f}", f"{r['seq10'][0]:.3f} ± {r['seq10'][1]:.3f}", str(r['frames'])]
-                       for r in PAPER_TABLES['II']]),
-            ('h2', 'What this study cannot show'),
-            ('box', plan.get('prose', {}).get('cannot', [])),
-            ('h2', "Errata to the plan's prose") if plan.get('errata') else ('p', ''),
-            ('text_table', errata_rows(plan)) if plan.get('errata') else ('p', ''),
-            ('h2', 'The ledger'),
-            ('table', state_rows(summary)),
-            ('p', f"Records in the ledger: {rec['total']}; filling the plan: {rec['filling']}; the warm start's checkpoint run: "
-                  f"{rec.get('warm_checkpoint', 0)}; at other fingerprints (history, in no "
-                  f"statistic): {', '.join(rec['other_fingerprints']) or 'none'}. Commits of the records used: {', '.join(rec['commits'])}."),
-            ('h2', 'How to reproduce'),
-            ('pre', plan.get('prose', {}).get('reproduce', 'depthpose-study status; depthpose-study run; depthpose-study report'))]
+    out += closing_sections(plan, summary, by_cell, figures)
     return [(k, x) for k, x in out if not (k == 'figure' and x[0] not in figures) and x not in ('', [])]
 
 # %% ../nbs/53_study_report.ipynb #324c134f
