@@ -1,6 +1,7 @@
 """The committed ledger (results/): every record readable and sealed, the committed report what the ledger renders now,
 the README's status line the report's primary number."""
 import json
+import re
 from depthpose_nb import ledger, numerics, study_report
 
 ROOT = ledger.Path(ledger.__file__).resolve().parents[1]
@@ -53,7 +54,6 @@ def test_the_plan_as_reported_states_the_updates_the_code_makes():
     """Where the plan, as the report shows it (the registered text with its errata), says how many of a run's steps update
     each network of `full` ("N of the M updates"), N and M are what `study.updates_per_network` counts for `full` in the
     setting it describes: the protocol table the primary arm's, an arm's question that arm's."""
-    import re
     from depthpose_nb import study
     plan = ledger.read_plan(RESULTS / 'plan.json')
     shown = study_report.corrected_plan(plan)
@@ -81,3 +81,33 @@ def test_the_plan_as_reported_states_the_pairs_the_report_computes():
     for want in (f"(sd {c['test']['sd']:.3f} at n = {c['n']}) that needs {c['pairs_for_paper']} pairs at 80 % power",
                  f"({c['paper_delta']:+.4f} at our baseline's measured mean, {c['base_mean']:.3f})"):
         assert any(want in t for t in plan['prose']['cannot']), want
+
+
+RERUN_SAME = ('cell', 'config', 'curve', 'final', 'final_full', 'fingerprint', 'losses', 'steps', 'study', 'updates', 'init')
+
+
+def test_a_rerun_cell_reproduces_its_ledger_record():
+    """results/reruns/ holds records of ledger cells trained again in another checkout (a file their runs left, such as the
+    warm start's checkpoint, was lost with a machine); each is sealed like a record, and its numbers (config, every logged
+    loss, the learning curve, the final and whole-test metrics) are its ledger record's, value for value: the training is
+    deterministic at one fingerprint. Only where and when it ran (commit, finished, timings) may differ."""
+    reruns = sorted((RESULTS / 'reruns').rglob('*.json'))
+    assert reruns, 'results/reruns/ is empty'
+    ledgered = {ledger.cell_id(r['cell']): r for r in ledger.read_ledger(RESULTS)}
+    for f in reruns:
+        again = ledger.read_record(f)
+        first = ledgered[ledger.cell_id(again['cell'])]
+        differs = [k for k in RERUN_SAME if again.get(k) != first.get(k)]
+        assert not differs, f'{f}: {differs} differ from the ledger record of {ledger.cell_id(first["cell"])}'
+        assert again['commit'] != first['commit'] or again['finished'] != first['finished'], f'{f} is the ledger record itself'
+
+
+def test_the_warm_prose_names_every_checkpoint_the_warm_records_start_from():
+    """The plan's warm-start prose, as the report shows it (with its errata), names the SHA-256 of each checkpoint that a
+    warm record was fine-tuned from (by its first 12 digits), and each of those checkpoints is the warm start's cell."""
+    plan = ledger.read_plan(RESULTS / 'plan.json')
+    prose = study_report.corrected_plan(plan)['prose']['warm_start']
+    warm = [r for r in ledger.read_ledger(RESULTS) if r['cell']['setting'] == 'warm']
+    assert warm and all(ledger.cell_id(r['init']['cell']) == ledger.cell_id(plan['warm_start']) for r in warm)
+    unnamed = sorted({r['init']['sha256'][:12] for r in warm} - set(re.findall(r'[0-9a-f]{12}', prose)))
+    assert not unnamed, f"warm records start from checkpoints {unnamed} that the plan's warm-start prose does not name"
