@@ -50,6 +50,19 @@ def test_readme_status_quotes_the_primary_answer():
 
 
 
+def test_readme_warm_start_line_quotes_the_warm_arm():
+    """Once the warm-start arm is complete, the README quotes its AbsRel answer and its decision rule's ratio as the report
+    gives them."""
+    rep = json.loads((RESULTS / 'report' / 'report.json').read_text())
+    arm = next(a for a in rep['arms'] if a['name'] == 'warm_start')
+    c = next(c for c in arm['comparisons'] if c['key'] == 'abs_rel')
+    if c['n'] < c['planned']: return
+    t, readme = c['test'], (ROOT / 'README.md').read_text()
+    want = f"**{t['mean']:+.3f} (95 % CI {t['lo']:+.3f} to {t['hi']:+.3f}), n = {c['n']} of {c['planned']} planned pairs**"
+    assert want in readme, f"the README's warm-start line should read {want}"
+    assert f"Holm p = {c['p_holm']:.2f}" in readme and f"{arm['spread']['ratio']:.2f}x" in readme
+
+
 def test_the_plan_as_reported_states_the_updates_the_code_makes():
     """Where the plan, as the report shows it (the registered text with its errata), says how many of a run's steps update
     each network of `full` ("N of the M updates"), N and M are what `study.updates_per_network` counts for `full` in the
