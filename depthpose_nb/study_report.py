@@ -146,8 +146,9 @@ def spread_text(d: dict) -> str:
 
 # %% ../nbs/53_study_report.ipynb #12cfdb4b
 def _png(fig) -> bytes:
+    "Helper: `fig` as PNG bytes, its canvas grown to hold every text (a long title or tick label is never cut off)."
     import matplotlib.pyplot as plt
-    buf = io.BytesIO(); fig.savefig(buf, format='png'); plt.close(fig)
+    buf = io.BytesIO(); fig.savefig(buf, format='png', bbox_inches='tight', pad_inches=0.1); plt.close(fig)
     return buf.getvalue()
 
 def _label(c: dict) -> str:
@@ -171,7 +172,7 @@ def dots_figure(comps: list, title: str = '') -> bytes | None:
     ax.axvline(0, color='k', lw=0.8)
     ax.set_yticks(range(len(comps))); ax.set_yticklabels([f"{_label(c)} (n={c['n']})" for c in reversed(comps)], fontsize=8)
     ax.set_xlabel('difference, paired by seed (positive: the row is higher; for AbsRel and ATE higher is worse)', fontsize=8)
-    ax.set_title(title or 'per-seed differences (grey), mean ± 95 % CI (red), the paper\'s effect at our scale (blue)', fontsize=9)
+    ax.set_title(title or 'per-seed differences (grey), mean ± 95 % CI (red),\nthe paper\'s effect at our scale (blue)', fontsize=9)
     ax.grid(alpha=0.3, axis='x'); fig.tight_layout()
     return _png(fig)
 
