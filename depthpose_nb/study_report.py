@@ -335,7 +335,7 @@ def ledger_text(plan: dict, summary: dict) -> str:
                                           "numerics" if rec['imported'] else '') + ')']
     if rec.get('warm_checkpoint'):
         parts.append(f"1 is the warm-start arm's shared checkpoint run ({ledger.cell_id(plan['warm_start'])}), which the warm cells start from")
-    other = max(rec['total'] - rec['filling'] - rec.get('warm_checkpoint', 0), 0)
+    other = rec['total'] - rec['filling'] - rec.get('warm_checkpoint', 0)
     if other: parts.append(f"{other} {'enters' if other == 1 else 'enter'} no statistic (made at other numerics, or a cell recorded again)")
     return (f"Ledger: {rec['total']} records: " + '; '.join(parts) + ". Cells filled per arm (arms share cells): "
             + ', '.join(f"{a['name']} {a['filled']}/{a['cells']}" for a in summary['arms']) + '.')

@@ -39,11 +39,16 @@ def test_committed_report_is_what_the_ledger_renders(tmp_path):
     assert (tmp_path / 'report.md').read_text() == (RESULTS / 'report' / 'report.md').read_text()
 
 
+def readme_quote(c: dict) -> str:
+    "Helper: how the README quotes a comparison `c` of report.json: its mean, 95 % interval and n of its planned pairs."
+    t = c['test']
+    return f"**{t['mean']:+.3f} (95 % CI {t['lo']:+.3f} to {t['hi']:+.3f}), n = {c['n']} of {c['planned']} planned pairs**"
+
+
 def test_readme_status_quotes_the_primary_answer():
     rep = json.loads((RESULTS / 'report' / 'report.json').read_text())
     c = next(c for c in rep['arms'][0]['comparisons'] if c['key'] == 'abs_rel')
-    t = c['test']
-    want = f"**{t['mean']:+.3f} (95 % CI {t['lo']:+.3f} to {t['hi']:+.3f}), n = {c['n']} of {c['planned']} planned pairs**"
+    want = readme_quote(c)
     readme = (ROOT / 'README.md').read_text()
     assert want in readme, f'the README status line should read {want}'
     assert ('an interim estimate' in readme) == (c['n'] < c['planned'])
@@ -57,8 +62,7 @@ def test_readme_warm_start_line_quotes_the_warm_arm():
     arm = next(a for a in rep['arms'] if a['name'] == 'warm_start')
     c = next(c for c in arm['comparisons'] if c['key'] == 'abs_rel')
     if c['n'] < c['planned']: return
-    t, readme = c['test'], (ROOT / 'README.md').read_text()
-    want = f"**{t['mean']:+.3f} (95 % CI {t['lo']:+.3f} to {t['hi']:+.3f}), n = {c['n']} of {c['planned']} planned pairs**"
+    want, readme = readme_quote(c), (ROOT / 'README.md').read_text()
     assert want in readme, f"the README's warm-start line should read {want}"
     assert f"Holm p = {c['p_holm']:.2f}" in readme and f"{arm['spread']['ratio']:.2f}x" in readme
 
