@@ -20,8 +20,8 @@ __all__ = ['RECORD_FORMAT', 'RESULTS', 'BENCH_TABLES', 'NOT_MEASURED', 'CURVE_KE
            'MOVED', 'AFTER_TAKEOFF', 'LedgerError', 'record_digest', 'write_record', 'read_record', 'read_ledger',
            'config_key', 'read_plan', 'cell_id', 'arm_cells', 'plan_cells', 'cell_config', 'fills', 'filled',
            'missing_cells', 'pick', 'thin_losses', 'whole_test', 'record_from_run', 'record_path', 'run_cell',
-           'cell_timing', 'run_plan', 'source_file', 'takeoff_config', 'import_takeoff', 'import_takeoff_file',
-           'status_lines']
+           'rerun_path', 'cell_timing', 'run_plan', 'source_file', 'takeoff_config', 'import_takeoff',
+           'import_takeoff_file', 'status_lines']
 
 # %% ../nbs/52_ledger.ipynb #6f07b693
 RECORD_FORMAT = 1
@@ -208,10 +208,20 @@ def run_cell(plan: dict, cell: dict, root=RESULTS, work='runs/ledger', fingerpri
                           full=full, init=init)
     rec['timing'] = cell_timing(json.loads((out / 'metrics.json').read_text())['history'], t1 - t0, t2 - t1, t3 - t2,
                                 start_step)
-    path = write_record(record_path(root, rec), rec)
+    dest = record_path(root, rec)
+    if dest.exists(): dest = rerun_path(root, rec)     # trained again (its run folder was lost): the ledger's record stays
+    path = write_record(dest, rec)
     for f in (out / 'checkpoints').glob('epoch_*.pt'): f.unlink()    # read by nothing now: the record has the curve
     log(f"  wrote {path} ({', '.join(f'{k} {v:.0f} s' for k, v in rec['timing'].items() if k.endswith('_s'))}; writing {time.time() - t3:.1f} s)")
     return rec
+
+def rerun_path(root, rec: dict) -> Path:
+    """Helper: where a record goes whose cell the ledger `root` holds already (a cell trained again, such as the warm start
+    whose run folder was lost): `root/reruns/SETTING/ROW__seed-N__FINGERPRINT.json`, or with `__2`, `__3`, ... added
+    before `.json` when that file exists, so that no record is written over."""
+    first = Path(root) / 'reruns' / record_path(root, rec).relative_to(Path(root) / 'records')
+    taken = lambda n: first if n == 1 else first.with_name(f'{first.stem}__{n}.json')
+    return taken(next(n for n in range(1, 10**6) if not taken(n).exists()))
 
 def cell_timing(history: list, prepare_s: float, train_s: float, whole_test_s: float, start_step: int = 0) -> dict:
     """Helper: where a cell's wall time went: `prepare_s` (rendering the benchmark if missing, reading the sequences),
