@@ -4,7 +4,7 @@
 
 # %% ../nbs/53_study_report.ipynb #5bce980f
 from __future__ import annotations
-import argparse, base64, html, io, json, re, sys
+import base64, html, io, json, re
 from pathlib import Path
 import numpy as np
 
@@ -19,7 +19,7 @@ __all__ = ['LOWER_IS_BETTER', 'NAMES', 'PAPER_ROW', 'WARM_SPREAD_RULE', 'ERRATA_
            'verdict', 'holm_verdicts', 'arm_summary', 'study_summary', 'spread_decision', 'spread_text', 'dots_figure',
            'curves_figure', 'loss_shares', 'loss_share_figure', 'corrected_plan', 'errata_rows', 'answer_text',
            'protocol_rows', 'comparison_table', 'paper_table3', 'setting_text', 'ledger_text', 'state_rows',
-           'closing_sections', 'report_sections', 'report_markdown', 'report_html', 'render_report', 'main']
+           'closing_sections', 'report_sections', 'report_markdown', 'report_html', 'render_report']
 
 # %% ../nbs/53_study_report.ipynb #13c070f0
 LOWER_IS_BETTER = dict(abs_rel=True, sq_rel=True, rmse=True, rmse_log=True, a1=False, a2=False, a3=False, ate3_mean=True,
@@ -472,32 +472,3 @@ def render_report(root=ledger.RESULTS, out_dir=None, code_fp: str | None = None)
     atomic_write(paths['md'], report_markdown(sections, {k: f'{k}.png' for k in figs}).encode())
     atomic_write(paths['html'], report_html(sections, figs).encode())
     return paths
-
-# %% ../nbs/53_study_report.ipynb #c08a31e6
-def main(argv: list | None = None) -> int:
-    "depthpose-study: the study's ledger: its state, its runner and its report."
-    ap = argparse.ArgumentParser(prog='depthpose-study', description="the study's ledger (results/): state, runner, report")
-    ap.add_argument('--results', default=ledger.RESULTS, help='the ledger folder (plan.json, records/, report/)')
-    sub = ap.add_subparsers(dest='cmd', required=True)
-    sub.add_parser('status', help='cells filled per arm')
-    r = sub.add_parser('run', help='train missing cells, one at a time, writing each record as it finishes')
-    r.add_argument('--arm'); r.add_argument('--max-runs', type=int); r.add_argument('--cell', nargs='*', default=None)
-    r.add_argument('--work', default='runs/ledger', help='where the cells train (run folders, checkpoints: not committed)')
-    sub.add_parser('report', help='render results/report from the ledger alone (trains nothing)')
-    sub.add_parser('import-takeoff', help="records of results/benchmarks/takeoff.json's runs whose commits compute the plan's numerics")
-    a = ap.parse_args(argv)
-    if a.cmd == 'run' and a.max_runs is not None and a.max_runs < 1:       # 0 or less would have run every missing cell
-        r.error(f"--max-runs must be >= 1 (omit it to run every missing cell), got {a.max_runs}")
-    plan_path = Path(a.results) / 'plan.json'
-    try:
-        if a.cmd == 'status':
-            print('\n'.join(ledger.status_lines(ledger.read_plan(plan_path), ledger.read_ledger(a.results), numerics.fingerprint())))
-        elif a.cmd == 'run':
-            ledger.run_plan(plan_path, a.results, a.work, a.arm, a.max_runs, a.cell)
-        elif a.cmd == 'import-takeoff':
-            ledger.import_takeoff_file(a.results)
-        else:
-            for k, v in render_report(a.results).items(): print(f'{k}: {v}')
-        return 0
-    except ledger.LedgerError as e:
-        print(f'depthpose-study: {e}', file=sys.stderr); return 2

@@ -8,7 +8,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / 'depthpose_nb'
-CLI_MODULES = {'evaluate', 'predict', 'export', 'launch'}      # console scripts over the library: nothing imports them
+CLI_MODULES = {'evaluate', 'predict', 'export', 'launch', 'study_cli'}      # console scripts over the library: nothing imports them
 
 
 def module_files(pkg: Path = PKG) -> dict:
