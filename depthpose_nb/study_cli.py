@@ -11,7 +11,8 @@ from . import ledger, numerics
 from .study_report import render_report
 
 # %% auto #0
-__all__ = ['MARGIN', 'timed', 'expected_seconds', 'parse_until', 'counts_text', 'commit_results', 'sit', 'main']
+__all__ = ['MARGIN', 'timed', 'row_pace', 'expected_seconds', 'left_text', 'parse_until', 'counts_text', 'commit_results', 'sit',
+           'main']
 
 # %% ../nbs/57_study_cli.ipynb #3532c8ed
 MARGIN = 1.15     # a cell starts before a deadline only if MARGIN x its expected wall time fits (cells vary by ~10 %)
@@ -21,13 +22,33 @@ def timed(rec: dict) -> bool:
     return (not rec.get('imported') and bool(rec.get('wall_s')) and bool(rec.get('steps'))
             and not (rec.get('timing') or {}).get('resumed_at_step'))
 
+def row_pace(records: list, row: str, imported: bool = False) -> float | None:
+    "Helper: the median `wall_s / steps` of `row`'s `timed` records (with `imported`: of its imported ones); None if none."
+    rates = [r['wall_s'] / r['steps'] for r in records if r['cell']['row'] == row and r.get('wall_s') and r.get('steps')
+             and (bool(r.get('imported')) if imported else timed(r))]
+    return statistics.median(rates) if rates else None
+
 def expected_seconds(plan: dict, records: list, cell: dict) -> float | None:
     """The wall time (s) `cell` of `plan` is expected to take: its steps (`ledger.cell_config`: epochs x steps_per_epoch)
-    x the median `wall_s / steps` of the `timed` records of its row (any setting); None without one. A warm cell whose
-    shared checkpoint must first be made again takes that run longer."""
+    x its row's `row_pace`; for a row not timed here the slowest of every timed row's pace and its own imported one;
+    None when no record is timed. A warm cell whose shared checkpoint must first be made again takes that run longer."""
     cfg = ledger.cell_config(plan, cell)
-    rates = [r['wall_s'] / r['steps'] for r in records if r['cell']['row'] == cell['row'] and timed(r)]
-    return cfg.epochs * cfg.steps_per_epoch * statistics.median(rates) if rates else None
+    pace = row_pace(records, cell['row'])
+    if pace is None:
+        paces = [row_pace(records, r) for r in {r['cell']['row'] for r in records}]
+        paces = [p for p in paces if p is not None]
+        pace = max(paces + [row_pace(records, cell['row'], imported=True) or 0.]) if paces else None
+    return cfg.epochs * cfg.steps_per_epoch * pace if pace is not None else None
+
+# %% ../nbs/57_study_cli.ipynb #9350fa03
+def left_text(plan: dict, records: list) -> str:
+    "Helper: the missing cells of `plan` (at its numerics) and their summed `expected_seconds`, naming rows not timed here."
+    todo = ledger.missing_cells(plan, records, plan['fingerprint'])
+    est = [expected_seconds(plan, records, c) for c in todo]
+    if todo and None in est: return f"  left         {len(todo):3d} cells (no record timed here yet: no estimate of their length)"
+    guessed = sorted({c['row'] for c in todo if row_pace(records, c['row']) is None})
+    return (f"  left         {len(todo):3d} cells, about {sum(est) / 3600:.1f} h of training at the pace of the ledger's records"
+            + (f" (rows not timed here at the slowest pace: {', '.join(guessed)})" if guessed else ''))
 
 # %% ../nbs/57_study_cli.ipynb #26e9970e
 def parse_until(text: str, now: float | None = None) -> float:
@@ -95,7 +116,7 @@ def sit(plan_path, root=ledger.RESULTS, work='runs/ledger', arm: str | None = No
         if left is not None:
             est = expected_seconds(plan, records, c)
             if est is None or MARGIN * est > left:
-                log(f"{ledger.cell_id(c)}: " + ("no timed record of its row tells its length" if est is None else
+                log(f"{ledger.cell_id(c)}: " + ("no record timed here tells its length" if est is None else
                     f"about {est:.0f} s (x {MARGIN} margin)") + f", {max(left, 0):.0f} s left before --until: the sitting ends here")
                 break
         got = run(plan_path, root, work, arm, 1, [ledger.cell_id(c)], log)
@@ -130,7 +151,8 @@ def main(argv: list | None = None) -> int:
     plan_path = Path(a.results) / 'plan.json'
     try:
         if a.cmd == 'status':
-            print('\n'.join(ledger.status_lines(ledger.read_plan(plan_path), ledger.read_ledger(a.results), numerics.fingerprint())))
+            plan, records = ledger.read_plan(plan_path), ledger.read_ledger(a.results)
+            print('\n'.join(ledger.status_lines(plan, records, numerics.fingerprint()) + [left_text(plan, records)]))
         elif a.cmd == 'run':
             sit(plan_path, a.results, a.work, a.arm, a.cell, a.max_runs, until, a.stop_file, a.commit)
         elif a.cmd == 'import-takeoff':
