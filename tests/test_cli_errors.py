@@ -104,6 +104,7 @@ CASES = [
     ('depthpose-study', ['--results', '{tmp}/no_results', 'run', '--max-runs', 'abc'], '--max-runs'),
     ('depthpose-study', ['--results', '{tmp}/no_results', 'run', '--max-runs', '-1'], '--max-runs'),
     ('depthpose-study', ['--results', '{tmp}/no_results', 'run', '--max-runs', '0'], '--max-runs'),
+    ('depthpose-study', ['--results', '{tmp}/no_results', 'run', '--until', 'soon'], '--until takes a UTC time HH:MM'),
     # depthpose-fingerprint: no file or number options (--at COMMIT would run git worktree add: left out here)
     ('depthpose-fingerprint', ['--parts', '--bogus'], 'unrecognized arguments'),
     ('depthpose-fingerprint', ['--at'], '--at'),
