@@ -19,8 +19,8 @@ from .download import _sha256 as sha256_file
 __all__ = ['RECORD_FORMAT', 'RESULTS', 'BENCH_TABLES', 'NOT_MEASURED', 'CURVE_KEYS', 'TERMS', 'LOSS_POINTS', 'TAKEOFF_SOURCE',
            'MOVED', 'AFTER_TAKEOFF', 'LedgerError', 'record_digest', 'write_record', 'read_record', 'read_ledger',
            'config_key', 'read_plan', 'cell_id', 'arm_cells', 'plan_cells', 'cell_config', 'fills', 'filled',
-           'missing_cells', 'pick', 'thin_losses', 'whole_test', 'record_from_run', 'record_path', 'run_cell',
-           'rerun_path', 'cell_timing', 'run_plan', 'source_file', 'takeoff_config', 'import_takeoff',
+           'missing_cells', 'fill_counts', 'pick', 'thin_losses', 'whole_test', 'record_from_run', 'record_path',
+           'run_cell', 'rerun_path', 'cell_timing', 'run_plan', 'source_file', 'takeoff_config', 'import_takeoff',
            'import_takeoff_file', 'status_lines']
 
 # %% ../nbs/52_ledger.ipynb #6f07b693
@@ -126,10 +126,16 @@ def filled(plan: dict, records: list, fingerprint: str, arm: str | None = None) 
         if hits: out[cell_id(c)] = max(hits, key=lambda r: r.get('finished', ''))
     return out
 
-def missing_cells(plan: dict, records: list, fingerprint: str, arm: str | None = None) -> list:
-    "The cells of the plan (or arm) that no record fills at `fingerprint`, in run order."
+def missing_cells(plan: dict, records: list, fingerprint: str, arm: str | None = None, cells: list | None = None) -> list:
+    "The cells of the plan (or arm; or of those the ids `cells`) that no record fills at `fingerprint`, in run order."
     have = filled(plan, records, fingerprint, arm)
-    return [c for c in plan_cells(plan, arm) if cell_id(c) not in have]
+    return [c for c in plan_cells(plan, arm) if cell_id(c) not in have and (not cells or cell_id(c) in cells)]
+
+def fill_counts(plan: dict, records: list) -> list:
+    "Helper: [(arm, cells filled, cells planned)] for each arm of `plan`, then ('all', ...), at the plan's numerics."
+    fp = plan['fingerprint']
+    return ([(a['name'], len(filled(plan, records, fp, a['name'])), len(plan_cells(plan, a['name']))) for a in plan['arms']]
+            + [('all', len(filled(plan, records, fp)), len(plan_cells(plan)))])
 
 # %% ../nbs/52_ledger.ipynb #7e2a633f
 CURVE_KEYS = ('abs_rel', 'sq_rel', 'rmse', 'rmse_log', 'a1', 'a2', 'a3', 'ate3_mean', 'ate5_mean', 't_err', 'r_err',
@@ -248,8 +254,7 @@ def run_plan(plan_path=f'{RESULTS}/plan.json', root=RESULTS, work='runs/ledger',
         raise LedgerError(f"the code computes numerics {fp}, the plan {plan_path} was registered at {plan['fingerprint']}: records "
                           "made now would not enter its statistics. Check out a commit at the plan's numerics, or register a "
                           "new plan (see nbs/study.ipynb)")
-    todo = missing_cells(plan, read_ledger(root), fp, arm)
-    if cells: todo = [c for c in todo if cell_id(c) in set(cells)]
+    todo = missing_cells(plan, read_ledger(root), fp, arm, cells)
     todo = todo[:max_runs] if max_runs else todo
     log(f"{len(todo)} cell(s) to run at numerics {fp}")
     out = []
@@ -320,9 +325,8 @@ def status_lines(plan: dict, records: list, fingerprint: str) -> list:
     "Helper: one line per arm: cells filled / planned at `fingerprint`."
     out = [f"plan {plan['name']} at numerics {plan['fingerprint']}; the code computes {fingerprint}"
            + ('' if fingerprint == plan['fingerprint'] else ' (DIFFERENT: the plan cannot be run with this code)')]
-    for a in plan['arms']:
-        cells = plan_cells(plan, a['name']); have = filled(plan, records, plan['fingerprint'], a['name'])
-        out.append(f"  {a['name']:12s} {len(have):3d} / {len(cells)} cells filled")
-    out.append(f"  all          {len(filled(plan, records, plan['fingerprint'])):3d} / {len(plan_cells(plan))} cells")
+    *arms, (_, n, planned) = fill_counts(plan, records)
+    out += [f"  {a:12s} {k:3d} / {m} cells filled" for a, k, m in arms]
+    out.append(f"  all          {n:3d} / {planned} cells")
     return out
 

@@ -17,15 +17,15 @@ __all__ = ['MARGIN', 'timed', 'row_pace', 'expected_seconds', 'left_text', 'pars
 # %% ../nbs/57_study_cli.ipynb #3532c8ed
 MARGIN = 1.15     # a cell starts before a deadline only if MARGIN x its expected wall time fits (cells vary by ~10 %)
 
-def timed(rec: dict) -> bool:
-    "Helper: whether `rec`'s `wall_s` timed one whole cell of this runner (not imported, not resumed, steps > 0)."
-    return (not rec.get('imported') and bool(rec.get('wall_s')) and bool(rec.get('steps'))
+def timed(rec: dict, imported: bool = False) -> bool:
+    """Helper: whether `rec`'s `wall_s` timed one whole cell (steps > 0, not resumed) of this runner, or with `imported`
+    of the imported take-off runs."""
+    return (bool(rec.get('imported')) == imported and bool(rec.get('wall_s')) and bool(rec.get('steps'))
             and not (rec.get('timing') or {}).get('resumed_at_step'))
 
 def row_pace(records: list, row: str, imported: bool = False) -> float | None:
     "Helper: the median `wall_s / steps` of `row`'s `timed` records (with `imported`: of its imported ones); None if none."
-    rates = [r['wall_s'] / r['steps'] for r in records if r['cell']['row'] == row and r.get('wall_s') and r.get('steps')
-             and (bool(r.get('imported')) if imported else timed(r))]
+    rates = [r['wall_s'] / r['steps'] for r in records if r['cell']['row'] == row and timed(r, imported)]
     return statistics.median(rates) if rates else None
 
 def expected_seconds(plan: dict, records: list, cell: dict) -> float | None:
@@ -68,9 +68,8 @@ def parse_until(text: str, now: float | None = None) -> float:
 # %% ../nbs/57_study_cli.ipynb #c6073cb7
 def counts_text(plan: dict, records: list) -> str:
     "Helper: 'ARM n / N; ...; all n / N cells': the cells of each arm of `plan` that `records` fill at the plan's numerics."
-    fp = plan['fingerprint']
-    arms = [f"{a['name']} {len(ledger.filled(plan, records, fp, a['name']))} / {len(ledger.plan_cells(plan, a['name']))}" for a in plan['arms']]
-    return '; '.join(arms + [f"all {len(ledger.filled(plan, records, fp))} / {len(ledger.plan_cells(plan))} cells"])
+    *arms, (_, n, planned) = ledger.fill_counts(plan, records)
+    return '; '.join([f"{a} {k} / {m}" for a, k, m in arms] + [f"all {n} / {planned} cells"])
 
 def commit_message(staged: list, counts: str) -> str:
     """Helper: the message of a commit of `staged` ([(git status letter, path under the ledger)]): the records added or
@@ -139,7 +138,7 @@ def sit(plan_path, root=ledger.RESULTS, work='runs/ledger', arm: str | None = No
     while max_runs is None or len(out) < max_runs:
         if stop_file and Path(stop_file).exists(): log(f"{stop_file} exists: the sitting ends before the next cell"); break
         plan, records = ledger.read_plan(plan_path), ledger.read_ledger(root)
-        todo = [c for c in ledger.missing_cells(plan, records, plan['fingerprint'], arm) if not cells or ledger.cell_id(c) in cells]
+        todo = ledger.missing_cells(plan, records, plan['fingerprint'], arm, cells)
         if not todo: log('no missing cell left' + (f" among {', '.join(cells)}" if cells else '')); break
         c = todo[0]
         if ledger.cell_id(c) in started:
@@ -153,8 +152,9 @@ def sit(plan_path, root=ledger.RESULTS, work='runs/ledger', arm: str | None = No
         out += got
         if commit:
             render_report(root)
-            h = commit_results(root, counts_text(plan, ledger.read_ledger(root)))
-            log(f"  committed {h}: {counts_text(plan, ledger.read_ledger(root))}" if h else '  nothing new to commit')
+            counts = counts_text(plan, ledger.read_ledger(root))
+            h = commit_results(root, counts)
+            log(f"  committed {h}: {counts}" if h else '  nothing new to commit')
     return out
 
 # %% ../nbs/57_study_cli.ipynb #77a50051
