@@ -15,7 +15,7 @@ __all__ = ['MARGIN', 'timed', 'row_pace', 'expected_seconds', 'left_text', 'pars
            'commit_results', 'check_cells', 'sit', 'main']
 
 # %% ../nbs/57_study_cli.ipynb #3532c8ed
-MARGIN = 1.15     # a cell starts before a deadline only if MARGIN x its expected wall time fits (cells vary by ~10 %)
+MARGIN = 1.15     # a cell starts before a deadline only if MARGIN x its expected wall time fits
 
 def timed(rec: dict, imported: bool = False) -> bool:
     """Helper: whether `rec`'s `wall_s` timed one whole cell (steps > 0, not resumed) of this runner, or with `imported`
