@@ -20,8 +20,8 @@ __all__ = ['RECORD_FORMAT', 'RESULTS', 'BENCH_TABLES', 'NOT_MEASURED', 'CURVE_KE
            'MOVED', 'AFTER_TAKEOFF', 'LedgerError', 'record_digest', 'write_record', 'read_record', 'read_ledger',
            'config_key', 'read_plan', 'cell_id', 'arm_cells', 'plan_cells', 'cell_config', 'fills', 'filled',
            'missing_cells', 'fill_counts', 'pick', 'thin_losses', 'whole_test', 'record_from_run', 'record_path',
-           'run_cell', 'rerun_path', 'cell_timing', 'run_plan', 'source_file', 'takeoff_config', 'import_takeoff',
-           'import_takeoff_file', 'status_lines']
+           'run_cell', 'rerun_path', 'unfilling_record', 'cell_timing', 'run_plan', 'source_file', 'takeoff_config',
+           'import_takeoff', 'import_takeoff_file', 'status_lines']
 
 # %% ../nbs/52_ledger.ipynb #6f07b693
 RECORD_FORMAT = 1
@@ -229,6 +229,19 @@ def rerun_path(root, rec: dict) -> Path:
     taken = lambda n: first if n == 1 else first.with_name(f'{first.stem}__{n}.json')
     return taken(next(n for n in range(1, 10**6) if not taken(n).exists()))
 
+def unfilling_record(plan: dict, cell: dict, root, fingerprint: str) -> str | None:
+    """Helper: what stands in the way of filling `cell` at `fingerprint` by training it: the ledger `root` holds a record
+    at the cell's `record_path` that does not fill it (e.g. the plan's setting changed after that run), named with the
+    config fields it differs in; None when that path is free or its record fills the cell."""
+    path = record_path(root, dict(cell=cell, fingerprint=fingerprint))
+    if not path.exists(): return None
+    rec = read_record(path)
+    if fills(rec, plan, cell, fingerprint): return None
+    want, got = config_key(cell_config(plan, cell)), config_key(rec['config'])
+    diff = sorted(k for k in want.keys() | got.keys() if want.get(k) != got.get(k))
+    why = f"its config differs from the plan's in {', '.join(diff)}" if diff else f"it records cell {rec.get('cell')}"
+    return f"{path} holds a record of {cell_id(cell)} at {fingerprint} that does not fill it ({why})"
+
 def cell_timing(history: list, prepare_s: float, train_s: float, whole_test_s: float, start_step: int = 0) -> dict:
     """Helper: where a cell's wall time went: `prepare_s` (rendering the benchmark if missing, reading the sequences),
     `steps_s` (the training steps themselves: each epoch's mean step time x its steps), `loop_s` (the epochs' loops
@@ -256,6 +269,10 @@ def run_plan(plan_path=f'{RESULTS}/plan.json', root=RESULTS, work='runs/ledger',
                           "new plan (see nbs/study.ipynb)")
     todo = missing_cells(plan, read_ledger(root), fp, arm, cells)
     todo = todo[:max_runs] if max_runs else todo
+    stale = [m for m in (unfilling_record(plan, c, root, fp) for c in todo) if m]
+    if stale:
+        raise LedgerError('; '.join(stale) + ". Trained now, the cell's new record would go to reruns/ and the cell stay missing: "
+                          "compare that record with the plan, remove the stale one (git rm), and run again")
     log(f"{len(todo)} cell(s) to run at numerics {fp}")
     out = []
     for i, c in enumerate(todo):

@@ -129,7 +129,8 @@ def sit(plan_path, root=ledger.RESULTS, work='runs/ledger', arm: str | None = No
     (`render_report`) and commit both (`commit_results`). Before each cell it stops when `stop_file` exists, or when
     `until` (a `clock()` time) is set and the cell's `expected_seconds` x MARGIN would pass it (or is unknown): a
     sitting ends between cells, never inside one. A cell this sitting trained that is still missing (its record went
-    to reruns/ beside a record that does not fill it) raises LedgerError. Returns the records written."""
+    to reruns/ beside a record that does not fill it, which `ledger.run_plan` refuses before training; a stand-in `run`
+    may not) raises LedgerError. Returns the records written."""
     check_cells(ledger.read_plan(plan_path), cells)
     if until is not None:
         log(f"no cell starts that would end after {dt.datetime.fromtimestamp(until, dt.timezone.utc):%Y-%m-%d %H:%M} UTC "
