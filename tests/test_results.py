@@ -100,6 +100,17 @@ def test_the_plan_as_reported_states_the_pairs_the_report_computes():
         assert any(want in t for t in plan['prose']['cannot']), want
 
 
+
+def test_the_budget_prose_as_reported_states_the_primary_points_the_report_computes():
+    """The budget prose (as corrected) says how many of the primary arm's pairs give each of its points: the planned n of
+    the report's comparisons at 220 and 550 steps from the primary arm's records (the imported take-off runs have no
+    220-step test)."""
+    prose = study_report.corrected_plan(ledger.read_plan(RESULTS / 'plan.json'))['prose']['budget']
+    rep = json.loads((RESULTS / 'report' / 'report.json').read_text())
+    pts = [c for c in next(a for a in rep['arms'] if a['name'] == 'budget')['comparisons'] if c.get('note')]
+    assert [c['step'] for c in pts] == [220, 550], pts
+    for c in pts: assert f"{c['planned']} at {c['step']} steps" in prose, (c['planned'], c['step'], prose)
+
 RERUN_SAME = ('cell', 'config', 'curve', 'final', 'final_full', 'fingerprint', 'losses', 'steps', 'study', 'updates', 'init')
 
 
