@@ -198,17 +198,22 @@ def comparison_table(comps: list, holm_label: str | None) -> list:
                      '–' if t is None or c.get('paper_delta') is None else str(c.get('pairs_for_paper') or '> 100,000')])
     return rows if holm_label else [r[:5] + r[6:] for r in rows]
 
+def _where(c: dict) -> str:
+    return f"{c['step']} steps ({c.get('note') or c['setting'] + ' setting'})"
+
 def budget_text(arm: dict) -> str:
-    "Helper: the budget arm's answer in words: the paired mean and interval at each length, and whether the sign changes."
+    """Helper: the budget arm's answer in words: the paired mean and interval at each length with two pairs or more,
+    whether the mean's sign (+, -; a mean of 0 has none) is the same at all of them, and which points are interim."""
     pts = [c for c in arm['comparisons'] if c['test'] is not None]
-    if not pts: return 'No point of the budget curve has two pairs yet.'
-    each = '; '.join(f"{_ci(c)} at {c['step']} steps ({c.get('note') or c['setting'] + ' setting'}, n = {c['n']})" for c in pts)
+    short = [f"{_where(c)} has {c['n']} of {c['planned']} pairs" for c in arm['comparisons'] if c['n'] < c['planned']]
+    wait = f" Interim: {'; '.join(short)}." if short else ''
+    if not pts: return 'No point of the budget curve has two pairs yet.' + wait
+    each = '; '.join(f"{_ci(c)} at {_where(c)}, n = {c['n']}" for c in pts)
     apart = sum(c['test']['lo'] > 0 or c['test']['hi'] < 0 for c in pts)
-    same = len({c['test']['mean'] > 0 for c in pts}) == 1
+    signs = {np.sign(c['test']['mean']) for c in pts} - {0}
     return (f"{pts[0]['row']} − {pts[0]['base']} AbsRel, paired mean [95 % CI] at each length: {each}. The mean's sign is "
-            f"{'the same at every length' if same else 'not the same at every length'}; {apart} of the {len(pts)} intervals "
-            f"{'excludes' if apart == 1 else 'exclude'} zero (unadjusted: a description of the trend, not a test)"
-            + ('; interim: some points have fewer pairs than planned.' if any(c['n'] < c['planned'] for c in pts) else '.'))
+            f"{'the same at every length' if len(signs) <= 1 else 'not the same at every length'}; {apart} of the {len(pts)} "
+            f"intervals {'excludes' if apart == 1 else 'exclude'} zero (unadjusted: a description of the trend, not a test)." + wait)
 
 def paper_table3(summary: dict, by_cell: dict, setting: str) -> list:
     "Helper: the paper's absolute Table III beside our mean AbsRel / δ<1.25 per row at `setting` (n records)."
@@ -244,11 +249,19 @@ def state_rows(summary: dict) -> list:
     return [['arm', 'cells filled / planned', 'question']] + [[a['name'], f"{a['filled']} / {a['cells']}", a['question']] for a in summary['arms']]
 
 def _lengths(plan: dict) -> str:
-    "Helper: how long the plan's settings train, at which input size ('550 steps (main setting) ... at 320x96')."
-    cfgs = {s: ledger.cell_config(plan, dict(setting=s, row='baseline', seed=0)) for s in plan['settings']}
-    return (', '.join(f"{c.epochs * c.steps_per_epoch:,} steps ({s} setting" + (", fine-tuned from the plan's warm start)" if c.init_from
-                      else ')') for s, c in cfgs.items())
-            + ' at ' + ', '.join(sorted({f'{c.width}x{c.height}' for c in cfgs.values()})))
+    """Helper: what the plan's cells train, per setting: the steps most of its arms' rows take and the rows that take
+    others, at which input size, from random weights or (a setting with `init_from`) fine-tuned from the warm start."""
+    scratch, tuned, sizes = [], [], set()
+    for s in plan['settings']:
+        rows = sorted({r for a in plan['arms'] if a['setting'] == s for r in a['rows'] + [a.get('baseline', 'baseline')]}) or ['baseline']
+        cfgs = {r: ledger.cell_config(plan, dict(setting=s, row=r, seed=0)) for r in rows}
+        n = {r: c.epochs * c.steps_per_epoch for r, c in cfgs.items()}
+        most = max(sorted(set(n.values())), key=list(n.values()).count)
+        sizes |= {f'{c.width}x{c.height}' for c in cfgs.values()}
+        (tuned if any(c.init_from for c in cfgs.values()) else scratch).append(
+            f"{most:,} steps ({s} setting" + ''.join(f"; {r} {k:,}" for r, k in n.items() if k != most) + ')')
+    return (', '.join(scratch) + ' at ' + ', '.join(sorted(sizes)) + ' from random weights'
+            + (f", and fine-tunes {', '.join(tuned)} from the checkpoint of one baseline run (the plan's warm start)," if tuned else ''))
 
 def closing_sections(plan: dict, summary: dict, by_cell: dict, figures: dict) -> list:
     "Helper: the report's sections after the arms: learning curves, loss shares, the paper's tables, limits, errata, ledger, reproduction."
@@ -261,7 +274,7 @@ def closing_sections(plan: dict, summary: dict, by_cell: dict, figures: dict) ->
             ('p', '*No record used here has loss curves yet*: the imported take-off runs kept none; every run of the ledger records them.'),
             ('h2', "The paper's tables beside ours"),
             ('p', "Absolute values are not comparable: the paper trains ~200,000 steps at 640x192 from ImageNet weights on KITTI and "
-                  f"tests on the Eigen split's 697 real images; this study trains {_lengths(plan)} from random weights on a "
+                  f"tests on the Eigen split's 697 real images; this study trains {_lengths(plan)} on a "
                   "rendered benchmark and tests on its two test sequences. What can be compared is the direction and relative size of a "
                   "row's change against the baseline, which is what the comparisons above test."),
             ('table', paper_table3(summary, by_cell, 'main')),

@@ -100,7 +100,6 @@ def test_the_plan_as_reported_states_the_pairs_the_report_computes():
         assert any(want in t for t in plan['prose']['cannot']), want
 
 
-
 def test_the_budget_prose_as_reported_states_the_primary_points_the_report_computes():
     """The budget prose (as corrected) says how many of the primary arm's pairs give each of its points: the planned n of
     the report's comparisons at 220 and 550 steps from the primary arm's records (the imported take-off runs have no
