@@ -77,15 +77,15 @@ def primary_points(plan: dict, arm: dict, by_cell: dict, rows: list, base: str) 
     """Helper: the budget `arm`'s points that the primary arm's pairs give: each row − `base` AbsRel at each of the arm's
     `at_steps` that the primary setting's runs reach (epochs x steps_per_epoch), paired over the primary seeds. `planned`:
     the primary seeds less those whose filled records lack the step (the imported take-off runs tested at 200, not 220);
-    a cell not filled yet counts when the step is one of its setting's per-epoch tests."""
+    a cell not filled yet counts when its setting tests at the step (every `eval_every` epochs, and after the last)."""
     prim = next((a for a in plan['arms'] if a.get('kind', a['name']) == 'primary'), None)
     if prim is None: return []
     cfg = ledger.cell_config(plan, dict(setting=prim['setting'], row=base, seed=prim['seeds'][0]))
-    grid = cfg.steps_per_epoch * cfg.eval_every
-    has = lambda s, r, step: (lambda x: step % grid == 0 if x is None else value(x, 'abs_rel', step) is not None)(
+    grid, total = cfg.steps_per_epoch * cfg.eval_every, cfg.epochs * cfg.steps_per_epoch
+    has = lambda s, r, step: (lambda x: step % grid == 0 or step == total if x is None else value(x, 'abs_rel', step) is not None)(
         by_cell.get(ledger.cell_id(dict(setting=prim['setting'], row=r, seed=s))))
     out = []
-    for step in (t for t in arm['at_steps'] if t <= cfg.epochs * cfg.steps_per_epoch):
+    for step in (t for t in arm['at_steps'] if t <= total):
         for r in rows:
             planned = sum(has(s, r, step) and has(s, base, step) for s in prim['seeds'])
             out.append(dict(compare(by_cell, prim['setting'], r, base, prim['seeds'], 'abs_rel', step, planned, paper_effect(r)),
