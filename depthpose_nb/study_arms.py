@@ -82,8 +82,9 @@ def primary_points(plan: dict, arm: dict, by_cell: dict, rows: list, base: str) 
     if prim is None: return []
     cfg = ledger.cell_config(plan, dict(setting=prim['setting'], row=base, seed=prim['seeds'][0]))
     grid, total = cfg.steps_per_epoch * cfg.eval_every, cfg.epochs * cfg.steps_per_epoch
-    has = lambda s, r, step: (lambda x: step % grid == 0 or step == total if x is None else value(x, 'abs_rel', step) is not None)(
-        by_cell.get(ledger.cell_id(dict(setting=prim['setting'], row=r, seed=s))))
+    def has(s, r, step):        # the cell's record tests at `step`; a cell not filled yet would if its setting tests there
+        x = by_cell.get(ledger.cell_id(dict(setting=prim['setting'], row=r, seed=s)))
+        return step % grid == 0 or step == total if x is None else value(x, 'abs_rel', step) is not None
     out = []
     for step in (t for t in arm['at_steps'] if t <= total):
         for r in rows:
