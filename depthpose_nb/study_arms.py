@@ -11,7 +11,8 @@ from .tables import PAPER_TABLES
 
 # %% auto #0
 __all__ = ['LOWER_IS_BETTER', 'NAMES', 'PAPER_ROW', 'WARM_SPREAD_RULE', 'value', 'paper_effect', 'compare', 'verdict',
-           'holm_verdicts', 'primary_points', 'arm_summary', 'study_summary', 'spread_decision', 'spread_text']
+           'primary_arm', 'prefix_checks', 'holm_verdicts', 'primary_points', 'arm_summary', 'study_summary',
+           'spread_decision', 'spread_text']
 
 # %% ../nbs/53_study_arms.ipynb #13c070f0
 LOWER_IS_BETTER = dict(abs_rel=True, sq_rel=True, rmse=True, rmse_log=True, a1=False, a2=False, a3=False, ate3_mean=True,
@@ -64,6 +65,34 @@ def verdict(c: dict, p_adj: float | None = None, alpha: float = 0.05) -> str:
         'better' if (c['test']['mean'] < 0) == LOWER_IS_BETTER.get(c['key'], True) else 'worse')
     return ('interim: ' if c['planned'] and c['n'] < c['planned'] else '') + v
 
+# %% ../nbs/53_study_arms.ipynb #f3a1c0df
+def primary_arm(plan: dict) -> dict | None:
+    "Helper: the plan's primary arm (its `kind`, else its name, is 'primary'), or None."
+    return next((a for a in plan['arms'] if a.get('kind', a['name']) == 'primary'), None)
+
+def prefix_checks(plan: dict, arm: dict, by_cell: dict) -> dict | None:
+    """The budget `arm`'s long records against the records of the primary setting (the main job's budget) they repeat:
+    for each row of `arm` (and its baseline) and seed whose two cells are both in `by_cell` ({cell_id: record}), every
+    numeric metric at every step both learning curves test up to the primary setting's length (epochs x steps_per_epoch).
+    Returns dict(setting, upto, checks=[dict(cell, of, steps, values, max_abs_diff, equal)]), `setting` and `upto` the
+    primary setting and its length; `equal`: some values compared, all identical. None: no other setting to repeat."""
+    prim = primary_arm(plan)
+    if prim is None or prim['setting'] == arm['setting']: return None
+    cfg = ledger.cell_config(plan, dict(setting=prim['setting'], row=arm.get('baseline', 'baseline'), seed=arm['seeds'][0]))
+    total, out = cfg.epochs * cfg.steps_per_epoch, []
+    for s in arm['seeds']:
+        for r in dict.fromkeys([arm.get('baseline', 'baseline')] + arm['rows']):
+            ids = [ledger.cell_id(dict(setting=st, row=r, seed=s)) for st in (arm['setting'], prim['setting'])]
+            if not all(i in by_cell for i in ids): continue
+            a, b = ({c['step']: c for c in by_cell[i].get('curve', [])} for i in ids)
+            steps = sorted(t for t in a.keys() & b.keys() if t <= total)
+            pairs = [(a[t][k], b[t][k]) for t in steps for k in sorted(a[t].keys() & b[t].keys() - {'step'})
+                     if isinstance(a[t][k], (int, float)) and isinstance(b[t][k], (int, float))]
+            diff = max((abs(x - y) for x, y in pairs), default=None)
+            out.append(dict(cell=ids[0], of=ids[1], steps=steps, values=len(pairs), max_abs_diff=diff, equal=bool(pairs) and diff == 0))
+    return dict(setting=prim['setting'], upto=total, checks=out)
+
+
 # %% ../nbs/53_study_arms.ipynb #9d918475
 def holm_verdicts(comps: list, alpha: float) -> None:
     "Helper: add `p_holm` and `verdict` to each comparison of `comps` in place (Holm over those with a test)."
@@ -78,7 +107,7 @@ def primary_points(plan: dict, arm: dict, by_cell: dict, rows: list, base: str) 
     `at_steps` that the primary setting's runs reach (epochs x steps_per_epoch), paired over the primary seeds. `planned`:
     the primary seeds less those whose filled records lack the step (the imported take-off runs tested at 200, not 220);
     a cell not filled yet counts when its setting tests at the step (every `eval_every` epochs, and after the last)."""
-    prim = next((a for a in plan['arms'] if a.get('kind', a['name']) == 'primary'), None)
+    prim = primary_arm(plan)
     if prim is None: return []
     cfg = ledger.cell_config(plan, dict(setting=prim['setting'], row=base, seed=prim['seeds'][0]))
     grid, total = cfg.steps_per_epoch * cfg.eval_every, cfg.epochs * cfg.steps_per_epoch
@@ -94,7 +123,8 @@ def primary_points(plan: dict, arm: dict, by_cell: dict, rows: list, base: str) 
     return out
 
 def arm_summary(plan: dict, arm: dict, by_cell: dict) -> dict:
-    "The comparisons of `arm` (see above) with Holm-corrected verdicts: dict(name, kind, comparisons, alpha, ...)."
+    """The comparisons of `arm` (see above) with Holm-corrected verdicts: dict(name, kind, comparisons, alpha, ...); a budget
+    arm's also has `prefix` (`prefix_checks`: its long records against the primary setting's runs they repeat)."""
     alpha, base = arm.get('alpha', 0.05), arm.get('baseline', 'baseline')
     n = len(arm['seeds']); kind = arm.get('kind', arm['name'])
     rows = [r for r in arm['rows'] if r != base]
@@ -109,7 +139,8 @@ def arm_summary(plan: dict, arm: dict, by_cell: dict) -> dict:
     else: holm_verdicts(comps, alpha)
     return dict(name=arm['name'], kind=kind, setting=arm['setting'], alpha=alpha, planned=n, comparisons=comps,
                 filled=sum(ledger.cell_id(c) in by_cell for c in ledger.arm_cells(plan, arm)),
-                cells=len(ledger.arm_cells(plan, arm)), question=arm.get('question', ''))
+                cells=len(ledger.arm_cells(plan, arm)), question=arm.get('question', ''),
+                **(dict(prefix=prefix_checks(plan, arm, by_cell)) if kind == 'budget' else {}))
 
 def study_summary(plan: dict, records: list) -> dict:
     "Every arm's summary over the records that fill the plan at its fingerprint, and the ledger's state."

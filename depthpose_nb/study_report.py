@@ -17,9 +17,9 @@ from .study_arms import LOWER_IS_BETTER, NAMES, value, study_summary, spread_tex
 
 # %% auto #0
 __all__ = ['ERRATA_ROOTS', 'dots_figure', 'curve_points', 'curves_figure', 'loss_shares', 'loss_share_figure', 'corrected_plan',
-           'errata_rows', 'answer_text', 'protocol_rows', 'comparison_table', 'budget_text', 'paper_table3',
-           'setting_text', 'ledger_text', 'state_rows', 'closing_sections', 'report_sections', 'report_markdown',
-           'report_html', 'render_report']
+           'errata_rows', 'answer_text', 'protocol_rows', 'comparison_table', 'budget_text', 'prefix_text',
+           'paper_table3', 'setting_text', 'ledger_text', 'state_rows', 'closing_sections', 'report_sections',
+           'report_markdown', 'report_html', 'render_report']
 
 # %% ../nbs/54_study_report.ipynb #12cfdb4b
 def _png(fig) -> bytes:
@@ -215,6 +215,21 @@ def budget_text(arm: dict) -> str:
             f"{'the same at every length' if len(signs) <= 1 else 'not the same at every length'}; {apart} of the {len(pts)} "
             f"intervals {'excludes' if apart == 1 else 'exclude'} zero (unadjusted: a description of the trend, not a test)." + wait)
 
+def prefix_text(prefix: dict | None) -> str:
+    """Helper: the budget arm's `prefix_checks` in words: how many long records agree value for value with the run of the
+    primary setting they repeat, and by how much each other one differs (or that the two share no tested value)."""
+    if not prefix: return ''
+    checks, head = prefix['checks'], (f"For its first {prefix['upto']:,} steps a long run repeats the {prefix['setting']} "
+                                      "setting's run of its seed (the plan's long setting)")
+    if not checks:
+        return head + (": once both are in the ledger, the report compares their learning curves value for value. No long "
+                       "run has its partner in the ledger yet.")
+    same = [c for c in checks if c['equal']]
+    odd = [f"{c['cell']} differs from {c['of']} by up to {c['max_abs_diff']:.2g}" if c['values'] else
+           f"{c['cell']} shares no tested value with {c['of']}" for c in checks if not c['equal']]
+    return (head + f": {len(same)} of {len(checks)} long runs agree with it value for value, every metric at every step both "
+            f"test ({sum(c['values'] for c in checks)} values compared)" + ''.join(f'; {o}' for o in odd) + '.')
+
 def paper_table3(summary: dict, by_cell: dict, setting: str) -> list:
     "Helper: the paper's absolute Table III beside our mean AbsRel / δ<1.25 per row at `setting` (n records)."
     rows = [['Table III row', 'paper AbsRel', 'paper SqRel', 'paper RMSE', 'paper δ<1.25', 'ours AbsRel (mean, n)', 'ours δ<1.25 (mean, n)']]
@@ -323,6 +338,7 @@ def report_sections(plan: dict, summary: dict, by_cell: dict, code_fp: str, figu
                     ('p', plan.get('prose', {}).get(name, '')),
                     ('table', comparison_table(a['comparisons'], holm_label)),
                     ('p', spread_text(a['spread']) if a.get('spread') else budget_text(a) if name == 'budget' else ''),
+                    ('p', prefix_text(a.get('prefix')) if name == 'budget' else ''),
                     ('figure', (f'{name}_dots', f'{name}: per-seed differences'))]
             if name == 'budget':
                 out.append(('figure', ('budget_curves', f"The budget curve: test AbsRel against training step ({a['setting']} setting; "
