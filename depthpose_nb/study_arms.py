@@ -4,15 +4,16 @@
 
 # %% ../nbs/53_study_arms.ipynb #a7cd2681
 from __future__ import annotations
+import math
 import numpy as np
 
 from . import ledger, stats
 from .tables import PAPER_TABLES
 
 # %% auto #0
-__all__ = ['LOWER_IS_BETTER', 'NAMES', 'PAPER_ROW', 'WARM_SPREAD_RULE', 'value', 'paper_effect', 'compare', 'verdict',
-           'primary_arm', 'prefix_checks', 'holm_verdicts', 'primary_points', 'arm_summary', 'study_summary',
-           'spread_decision', 'spread_text']
+__all__ = ['LOWER_IS_BETTER', 'NAMES', 'PAPER_ROW', 'PREFIX_TOL', 'WARM_SPREAD_RULE', 'value', 'paper_effect', 'compare',
+           'verdict', 'primary_arm', 'curve_differences', 'prefix_checks', 'holm_verdicts', 'primary_points',
+           'arm_summary', 'study_summary', 'spread_decision', 'spread_text']
 
 # %% ../nbs/53_study_arms.ipynb #13c070f0
 LOWER_IS_BETTER = dict(abs_rel=True, sq_rel=True, rmse=True, rmse_log=True, a1=False, a2=False, a3=False, ate3_mean=True,
@@ -65,33 +66,57 @@ def verdict(c: dict, p_adj: float | None = None, alpha: float = 0.05) -> str:
         'better' if (c['test']['mean'] < 0) == LOWER_IS_BETTER.get(c['key'], True) else 'worse')
     return ('interim: ' if c['planned'] and c['n'] < c['planned'] else '') + v
 
-# %% ../nbs/53_study_arms.ipynb #f3a1c0df
+# %% ../nbs/53_study_arms.ipynb #f3a1c0e1
 def primary_arm(plan: dict) -> dict | None:
     "Helper: the plan's primary arm (its `kind`, else its name, is 'primary'), or None."
     return next((a for a in plan['arms'] if a.get('kind', a['name']) == 'primary'), None)
 
-def prefix_checks(plan: dict, arm: dict, by_cell: dict) -> dict | None:
-    """The budget `arm`'s long records against the records of the primary setting (the main job's budget) they repeat:
-    for each row of `arm` (and its baseline) and seed whose two cells are both in `by_cell` ({cell_id: record}), every
-    numeric metric at every step both learning curves test up to the primary setting's length (epochs x steps_per_epoch).
-    Returns dict(setting, upto, checks=[dict(cell, of, steps, values, max_abs_diff, equal)]), `setting` and `upto` the
-    primary setting and its length; `equal`: some values compared, all identical. None: no other setting to repeat."""
+# %% ../nbs/53_study_arms.ipynb #f3a1c0df
+PREFIX_TOL = 1e-5    # two tests of one training agree within this: the take-off runs' test code and the runner's differ by <= 7.9e-7
+
+def _gap(x, y) -> float:
+    "Helper: |x - y|; inf when one side lacks the value or only one is NaN, 0 when both are NaN."
+    if x is None or y is None: return math.inf
+    if math.isnan(x) or math.isnan(y): return 0. if math.isnan(x) and math.isnan(y) else math.inf
+    return abs(x - y)
+
+def curve_differences(a: dict, b: dict, steps) -> list:
+    """Helper: [(metric, step, |difference|)] between records `a` and `b` at each of `steps` that both learning curves
+    test, for each metric of `ledger.CURVE_KEYS` that either point holds, restricted to those an imported record kept
+    (`imported.kept`); a metric one point lacks, or NaN on one side only, differs by inf (see `_gap`)."""
+    kept = [set(r['imported']['kept']) for r in (a, b) if r.get('imported')]
+    keys = [k for k in ledger.CURVE_KEYS if all(k in s for s in kept)]
+    ca, cb = ({c['step']: c for c in r.get('curve', [])} for r in (a, b))
+    return [(k, t, _gap(ca[t].get(k), cb[t].get(k))) for t in sorted(set(steps) & ca.keys() & cb.keys())
+            for k in keys if k in ca[t] or k in cb[t]]
+
+def prefix_checks(plan: dict, arm: dict, by_cell: dict, tol: float = PREFIX_TOL) -> dict | None:
+    """The budget `arm`'s long records against the primary setting's records they repeat (see above): for each row of
+    `arm` (and its baseline) and seed whose two cells are in `by_cell` ({cell_id: record}), `curve_differences` at the
+    trained steps (1 .. the primary setting's epochs x steps_per_epoch) and, apart, at step 0. Returns dict(setting, upto,
+    tol, pairs, long_filled, partners_filled, checks=[dict(cell, of, imported, steps, values, worst, untrained_diff, agree,
+    exact)]): `worst` dict(metric, step, diff) the largest difference (diff None: a value one record lacks), `agree` every
+    value within `tol`, `exact` all identical (both need a trained value). None: no primary arm, or it is `arm`'s setting."""
     prim = primary_arm(plan)
     if prim is None or prim['setting'] == arm['setting']: return None
-    cfg = ledger.cell_config(plan, dict(setting=prim['setting'], row=arm.get('baseline', 'baseline'), seed=arm['seeds'][0]))
+    base = arm.get('baseline', 'baseline')
+    cfg = ledger.cell_config(plan, dict(setting=prim['setting'], row=base, seed=arm['seeds'][0]))
     total, out = cfg.epochs * cfg.steps_per_epoch, []
-    for s in arm['seeds']:
-        for r in dict.fromkeys([arm.get('baseline', 'baseline')] + arm['rows']):
-            ids = [ledger.cell_id(dict(setting=st, row=r, seed=s)) for st in (arm['setting'], prim['setting'])]
-            if not all(i in by_cell for i in ids): continue
-            a, b = ({c['step']: c for c in by_cell[i].get('curve', [])} for i in ids)
-            steps = sorted(t for t in a.keys() & b.keys() if t <= total)
-            pairs = [(a[t][k], b[t][k]) for t in steps for k in sorted(a[t].keys() & b[t].keys() - {'step'})
-                     if isinstance(a[t][k], (int, float)) and isinstance(b[t][k], (int, float))]
-            diff = max((abs(x - y) for x, y in pairs), default=None)
-            out.append(dict(cell=ids[0], of=ids[1], steps=steps, values=len(pairs), max_abs_diff=diff, equal=bool(pairs) and diff == 0))
-    return dict(setting=prim['setting'], upto=total, checks=out)
-
+    pairs = [(r, s) for s in arm['seeds'] for r in dict.fromkeys([base] + arm['rows'])]
+    cid = lambda setting, r, s: ledger.cell_id(dict(setting=setting, row=r, seed=s))
+    for r, s in pairs:
+        a, b = by_cell.get(cid(arm['setting'], r, s)), by_cell.get(cid(prim['setting'], r, s))
+        if a is None or b is None: continue
+        diffs, zero = curve_differences(a, b, range(1, total + 1)), curve_differences(a, b, [0])
+        w = max(diffs, key=lambda d: d[2], default=None)
+        out.append(dict(cell=cid(arm['setting'], r, s), of=cid(prim['setting'], r, s), imported=bool(b.get('imported')),
+                        steps=sorted({t for _, t, _ in diffs}), values=len(diffs),
+                        worst=w and dict(metric=w[0], step=w[1], diff=None if math.isinf(w[2]) else w[2]),
+                        untrained_diff=max((d for *_, d in zero), default=None),
+                        agree=bool(diffs) and w[2] <= tol, exact=bool(diffs) and w[2] == 0))
+    return dict(setting=prim['setting'], upto=total, tol=tol, pairs=len(pairs), checks=out,
+                long_filled=sum(cid(arm['setting'], r, s) in by_cell for r, s in pairs),
+                partners_filled=sum(cid(prim['setting'], r, s) in by_cell for r, s in pairs))
 
 # %% ../nbs/53_study_arms.ipynb #9d918475
 def holm_verdicts(comps: list, alpha: float) -> None:

@@ -216,19 +216,31 @@ def budget_text(arm: dict) -> str:
             f"intervals {'excludes' if apart == 1 else 'exclude'} zero (unadjusted: a description of the trend, not a test)." + wait)
 
 def prefix_text(prefix: dict | None) -> str:
-    """Helper: the budget arm's `prefix_checks` in words: how many long records agree value for value with the run of the
-    primary setting they repeat, and by how much each other one differs (or that the two share no tested value)."""
+    """Helper: the budget arm's `prefix_checks` in words: the plan's premise, how many long records agree with the
+    primary setting's run of their seed within the tolerance (and exactly), each other one by its largest difference, and
+    what the test code alone makes (step 0) where the partner is an imported take-off run."""
     if not prefix: return ''
-    checks, head = prefix['checks'], (f"For its first {prefix['upto']:,} steps a long run repeats the {prefix['setting']} "
-                                      "setting's run of its seed (the plan's long setting)")
+    checks, st = prefix['checks'], prefix['setting']
+    head = (f"The plan's long setting assumes that a long run's first {prefix['upto']:,} steps repeat the {st} setting's run "
+            "of its seed (the same data order, initialisation and learning rate)")
     if not checks:
-        return head + (": once both are in the ledger, the report compares their learning curves value for value. No long "
-                       "run has its partner in the ledger yet.")
-    same = [c for c in checks if c['equal']]
-    odd = [f"{c['cell']} differs from {c['of']} by up to {c['max_abs_diff']:.2g}" if c['values'] else
-           f"{c['cell']} shares no tested value with {c['of']}" for c in checks if not c['equal']]
-    return (head + f": {len(same)} of {len(checks)} long runs agree with it value for value, every metric at every step both "
-            f"test ({sum(c['values'] for c in checks)} values compared)" + ''.join(f'; {o}' for o in odd) + '.')
+        return head + (f". The report compares the two learning curves once both are in the ledger: {prefix['long_filled']} of "
+                       f"the {prefix['pairs']} long cells are filled, {prefix['partners_filled']} of their {st} partners.")
+    def odd(c):
+        w = c['worst']
+        if w is None: return f"{c['cell']} shares no trained step with {c['of']}"
+        what = f"{NAMES.get(w['metric'], w['metric'])} at step {w['step']:,}"
+        return (f"{c['cell']} differs from {c['of']} by {w['diff']:.2g} ({what})" if w['diff'] is not None else
+                f"{c['cell']} and {c['of']} differ in {what}: a value only one of them holds")
+    imp = [c['untrained_diff'] for c in checks if c['imported'] and c['untrained_diff'] is not None]
+    agree = sum(c['agree'] for c in checks)
+    return (head + f". Checked on {len(checks)} of the {prefix['pairs']} pairs, every test metric both records hold at every "
+            f"trained step both test ({sum(c['values'] for c in checks)} values): {agree} {'agrees' if agree == 1 else 'agree'} "
+            f"within {prefix['tol']:g} ({sum(c['exact'] for c in checks)} exactly)"
+            + ''.join(f'; {odd(c)}' for c in checks if not c['agree'])
+            + (f". Where the {st} record is an imported take-off run, tested by an earlier commit's code, the two tests of the "
+               f"same untrained networks (step 0) differ by up to {max(imp):.2g}: what the test code alone makes" if imp else '')
+            + '.')
 
 def paper_table3(summary: dict, by_cell: dict, setting: str) -> list:
     "Helper: the paper's absolute Table III beside our mean AbsRel / δ<1.25 per row at `setting` (n records)."
@@ -338,7 +350,7 @@ def report_sections(plan: dict, summary: dict, by_cell: dict, code_fp: str, figu
                     ('p', plan.get('prose', {}).get(name, '')),
                     ('table', comparison_table(a['comparisons'], holm_label)),
                     ('p', spread_text(a['spread']) if a.get('spread') else budget_text(a) if name == 'budget' else ''),
-                    ('p', prefix_text(a.get('prefix')) if name == 'budget' else ''),
+                    ('p', prefix_text(a.get('prefix'))),
                     ('figure', (f'{name}_dots', f'{name}: per-seed differences'))]
             if name == 'budget':
                 out.append(('figure', ('budget_curves', f"The budget curve: test AbsRel against training step ({a['setting']} setting; "

@@ -138,3 +138,23 @@ def test_the_warm_prose_names_every_checkpoint_the_warm_records_start_from():
     assert warm and all(ledger.cell_id(r['init']['cell']) == ledger.cell_id(plan['warm_start']) for r in warm)
     unnamed = sorted({r['init']['sha256'][:12] for r in warm} - set(re.findall(r'[0-9a-f]{12}', prose)))
     assert not unnamed, f"warm records start from checkpoints {unnamed} that the plan's warm-start prose does not name"
+
+
+def test_the_prefix_tolerance_stands_above_what_the_test_code_alone_makes():
+    """study_arms.PREFIX_TOL: two tests of one training agree within it. The committed main records show what the test
+    code alone makes: on the same untrained networks (step 0, one seed) the runner's records agree exactly, and the
+    imported take-off runs (an earlier commit's test path) differ from them by at most the value 53_study_arms states
+    (7.9e-7), which the tolerance exceeds tenfold."""
+    from depthpose_nb import study_arms
+    recs = [r for r in ledger.read_ledger(RESULTS) if r['cell']['setting'] == 'main']
+    by_seed = {}
+    for r in recs: by_seed.setdefault(r['cell']['seed'], []).append(r)
+    runner, mixed = [], []
+    for rs in by_seed.values():
+        made = [r for r in rs if not r.get('imported')]
+        runner += [d for a in made for b in made for *_, d in study_arms.curve_differences(a, b, [0])]
+        mixed += [d for a in rs if a.get('imported') for b in made for *_, d in study_arms.curve_differences(a, b, [0])]
+    assert runner and mixed and max(runner) == 0., max(runner)
+    assert f'{max(mixed):.1e}' == '7.9e-07', max(mixed)
+    nb = (ROOT / 'nbs' / '53_study_arms.ipynb').read_text()
+    assert 'up to 7.9e-7' in nb and study_arms.PREFIX_TOL >= 10 * max(mixed)
