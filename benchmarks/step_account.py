@@ -16,7 +16,7 @@ the first step. An alternating preset's depth and pose steps are separate kinds 
 - roofline per family: its time (its profile share x the median step), its counted GFLOP (the counter's per-op totals) and
   the bytes its ops touch at least (`op_bytes`: every input tensor read once and an output the size of the largest input
   written once, 4 bytes an element), hence its GFLOP/s beside the matmul peak and its GB/s beside a memory probe measured in
-  the same rounds (`memory_rate`: `torch.add(a, b, out=c)` on float32 tensors of --probe-mb MiB each, 3 x that size
+  the same rounds (`memory_rate`: `torch.add(a, b, out=c)` on float32 tensors of --probe-mib MiB each, 3 x that size
   moved): a family far below both is held by per-op overhead, not by the machine.
 Writes --out (JSON) and a Markdown table beside it (.md) that names the command and commit.
 """

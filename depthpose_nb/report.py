@@ -388,7 +388,7 @@ REPRODUCE = r"""## How to reproduce this report
 From the repository root, on a fresh clone (`make setup` creates `.venv/`):
 
 ```bash
-# 1. one training run per Table III row (README: `make train`; 7-14 min each on 2 CPU cores at the defaults)
+# 1. one training run per Table III row (README: `make train`; about 15 min each on 2 CPU cores at the defaults)
 for a in baseline baseline_alt l3d l3d_log ep l3d_log_ep l3d_log_ep_lr l3d_log_ep_lr_sub full; do
     make train ABLATION=$a RUN=runs/$a
 done
