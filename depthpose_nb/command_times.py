@@ -117,8 +117,10 @@ def update_readme(readme: Path, entries: dict) -> bool:
 CELL_PARTS = ('prepare_s', 'loop_s', 'evals_and_checkpoints_s', 'whole_test_s')   # ledger.cell_timing's parts besides steps_s
 
 def _descends(commit: str, since: str, repo: Path) -> bool:
-    "Helper: whether `commit` is `since` or a descendant of it in `repo` (git merge-base --is-ancestor)."
-    return subprocess.run(['git', 'merge-base', '--is-ancestor', since, commit], cwd=repo, capture_output=True).returncode == 0
+    """Helper: whether `commit` is `since` or a descendant of it in `repo` (git merge-base --is-ancestor); a record's
+    `COMMIT+dirty` (written with uncommitted edits, `files.git_commit`) counts as COMMIT."""
+    return subprocess.run(['git', 'merge-base', '--is-ancestor', since, commit.removesuffix('+dirty')], cwd=repo,
+                          capture_output=True).returncode == 0
 
 def cell_parts(records_dir: Path, repo: Path, since: str | None = None) -> dict:
     """The study's cells part by part, from the records in `records_dir` (a folder of `repo`) that carry `timing`:
