@@ -12,8 +12,8 @@ from .tables import PAPER_TABLES
 
 # %% auto #0
 __all__ = ['LOWER_IS_BETTER', 'NAMES', 'PAPER_ROW', 'PREFIX_TOL', 'WARM_SPREAD_RULE', 'value', 'paper_effect', 'compare',
-           'verdict', 'primary_arm', 'curve_differences', 'prefix_checks', 'holm_verdicts', 'primary_points',
-           'arm_summary', 'study_summary', 'spread_decision', 'spread_text']
+           'verdict', 'primary_arm', 'primary_config', 'curve_differences', 'prefix_checks', 'holm_verdicts',
+           'primary_points', 'arm_summary', 'study_summary', 'spread_decision', 'spread_text']
 
 # %% ../nbs/53_study_arms.ipynb #13c070f0
 LOWER_IS_BETTER = dict(abs_rel=True, sq_rel=True, rmse=True, rmse_log=True, a1=False, a2=False, a3=False, ate3_mean=True,
@@ -71,6 +71,12 @@ def primary_arm(plan: dict) -> dict | None:
     "Helper: the plan's primary arm (its `kind`, else its name, is 'primary'), or None."
     return next((a for a in plan['arms'] if a.get('kind', a['name']) == 'primary'), None)
 
+def primary_config(plan: dict, row: str) -> tuple:
+    "Helper: `(primary arm, the TrainConfig of its setting for `row` at its first seed)`, or `(None, None)` without one."
+    prim = primary_arm(plan)
+    if prim is None: return None, None
+    return prim, ledger.cell_config(plan, dict(setting=prim['setting'], row=row, seed=prim['seeds'][0]))
+
 # %% ../nbs/53_study_arms.ipynb #f3a1c0df
 PREFIX_TOL = 1e-5    # two tests of one training agree within this: the take-off runs' test code and the runner's differ by <= 7.9e-7
 
@@ -97,26 +103,24 @@ def prefix_checks(plan: dict, arm: dict, by_cell: dict, tol: float = PREFIX_TOL)
     tol, pairs, long_filled, partners_filled, checks=[dict(cell, of, imported, steps, values, worst, untrained_diff, agree,
     exact)]): `worst` dict(metric, step, diff) the largest difference (diff None: a value one record lacks), `agree` every
     value within `tol`, `exact` all identical (both need a trained value). None: no primary arm, or it is `arm`'s setting."""
-    prim = primary_arm(plan)
-    if prim is None or prim['setting'] == arm['setting']: return None
     base = arm.get('baseline', 'baseline')
-    cfg = ledger.cell_config(plan, dict(setting=prim['setting'], row=base, seed=arm['seeds'][0]))
+    prim, cfg = primary_config(plan, base)
+    if prim is None or prim['setting'] == arm['setting']: return None
     total, out = cfg.epochs * cfg.steps_per_epoch, []
-    pairs = [(r, s) for s in arm['seeds'] for r in dict.fromkeys([base] + arm['rows'])]
     cid = lambda setting, r, s: ledger.cell_id(dict(setting=setting, row=r, seed=s))
-    for r, s in pairs:
-        a, b = by_cell.get(cid(arm['setting'], r, s)), by_cell.get(cid(prim['setting'], r, s))
+    pairs = [(cid(arm['setting'], r, s), cid(prim['setting'], r, s)) for s in arm['seeds'] for r in dict.fromkeys([base] + arm['rows'])]
+    for long_id, main_id in pairs:
+        a, b = by_cell.get(long_id), by_cell.get(main_id)
         if a is None or b is None: continue
         diffs, zero = curve_differences(a, b, range(1, total + 1)), curve_differences(a, b, [0])
         w = max(diffs, key=lambda d: d[2], default=None)
-        out.append(dict(cell=cid(arm['setting'], r, s), of=cid(prim['setting'], r, s), imported=bool(b.get('imported')),
+        out.append(dict(cell=long_id, of=main_id, imported=bool(b.get('imported')),
                         steps=sorted({t for _, t, _ in diffs}), values=len(diffs),
                         worst=w and dict(metric=w[0], step=w[1], diff=None if math.isinf(w[2]) else w[2]),
                         untrained_diff=max((d for *_, d in zero), default=None),
                         agree=bool(diffs) and w[2] <= tol, exact=bool(diffs) and w[2] == 0))
     return dict(setting=prim['setting'], upto=total, tol=tol, pairs=len(pairs), checks=out,
-                long_filled=sum(cid(arm['setting'], r, s) in by_cell for r, s in pairs),
-                partners_filled=sum(cid(prim['setting'], r, s) in by_cell for r, s in pairs))
+                long_filled=sum(l in by_cell for l, _ in pairs), partners_filled=sum(m in by_cell for _, m in pairs))
 
 # %% ../nbs/53_study_arms.ipynb #9d918475
 def holm_verdicts(comps: list, alpha: float) -> None:
@@ -132,9 +136,8 @@ def primary_points(plan: dict, arm: dict, by_cell: dict, rows: list, base: str) 
     `at_steps` that the primary setting's runs reach (epochs x steps_per_epoch), paired over the primary seeds. `planned`:
     the primary seeds less those whose filled records lack the step (the imported take-off runs tested at 200, not 220);
     a cell not filled yet counts when its setting tests at the step (every `eval_every` epochs, and after the last)."""
-    prim = primary_arm(plan)
+    prim, cfg = primary_config(plan, base)
     if prim is None: return []
-    cfg = ledger.cell_config(plan, dict(setting=prim['setting'], row=base, seed=prim['seeds'][0]))
     grid, total = cfg.steps_per_epoch * cfg.eval_every, cfg.epochs * cfg.steps_per_epoch
     def has(s, r, step):        # the cell's record tests at `step`; a cell not filled yet would if its setting tests there
         x = by_cell.get(ledger.cell_id(dict(setting=prim['setting'], row=r, seed=s)))

@@ -152,7 +152,7 @@ def test_the_prefix_tolerance_stands_above_what_the_test_code_alone_makes():
     runner, mixed = [], []
     for rs in by_seed.values():
         made = [r for r in rs if not r.get('imported')]
-        runner += [d for a in made for b in made for *_, d in study_arms.curve_differences(a, b, [0])]
+        runner += [d for i, a in enumerate(made) for b in made[i + 1:] for *_, d in study_arms.curve_differences(a, b, [0])]
         mixed += [d for a in rs if a.get('imported') for b in made for *_, d in study_arms.curve_differences(a, b, [0])]
     assert runner and mixed and max(runner) == 0., max(runner)
     assert f'{max(mixed):.1e}' == '7.9e-07', max(mixed)
