@@ -4,7 +4,7 @@
 
 # %% ../nbs/52_ledger.ipynb #f8b0d553
 from __future__ import annotations
-import hashlib, json, time
+import functools, hashlib, json, time
 from dataclasses import asdict
 from pathlib import Path
 
@@ -19,9 +19,9 @@ from .download import _sha256 as sha256_file
 __all__ = ['RECORD_FORMAT', 'RESULTS', 'BENCH_TABLES', 'NOT_MEASURED', 'CURVE_KEYS', 'TERMS', 'LOSS_POINTS', 'TAKEOFF_SOURCE',
            'MOVED', 'AFTER_TAKEOFF', 'LedgerError', 'record_digest', 'write_record', 'read_record', 'read_ledger',
            'config_key', 'read_plan', 'cell_id', 'arm_cells', 'plan_cells', 'cell_config', 'fills', 'filled',
-           'missing_cells', 'fill_counts', 'pick', 'thin_losses', 'whole_test', 'record_from_run', 'record_path',
-           'run_cell', 'rerun_path', 'unfilling_record', 'cell_timing', 'run_plan', 'source_file', 'takeoff_config',
-           'import_takeoff', 'import_takeoff_file', 'status_lines']
+           'missing_cells', 'fill_counts', 'pick', 'thin_losses', 'whole_test', 'code_environment', 'record_from_run',
+           'record_path', 'run_cell', 'rerun_path', 'unfilling_record', 'cell_timing', 'run_plan', 'source_file',
+           'takeoff_config', 'import_takeoff', 'import_takeoff_file', 'status_lines']
 
 # %% ../nbs/52_ledger.ipynb #6f07b693
 RECORD_FORMAT = 1
@@ -166,6 +166,14 @@ def whole_test(cfg, out_dir) -> dict:
                 per_sequence={s: pick(res[s], ('ate3_mean', 'ate3_std', 'ate5_mean', 'ate5_std', 't_err', 'r_err', 'abs_rel')) for s in seqs},
                 trajectories={s: dict(gt=res[s].get('gt_traj'), pred=res[s].get('pred_traj')) for s in seqs})
 
+@functools.cache
+def code_environment() -> dict:
+    """Helper: the `environment()` (commit, torch, Python, machine, threads, GPU) of the code this process runs, taken at
+    the first call and kept: `run_plan` calls it before it trains, so a record names the commit its code was imported
+    at, not the one the checkout points to when the record is written (a sitting commits each record as it goes, and
+    edits made while a cell trains are not in the code that trains it)."""
+    return environment()
+
 def record_from_run(out_dir, cell: dict, cfg, fingerprint: str, study: str, wall_s: float, command: str,
                     full: dict | None = None, init: dict | None = None) -> dict:
     """The record of the finished run in `out_dir` for `cell` (see above); `full`: its `whole_test` (computed if None);
@@ -177,7 +185,7 @@ def record_from_run(out_dir, cell: dict, cfg, fingerprint: str, study: str, wall
     hist = [h for h in m['history'] if 'test' in h]
     steps = hist[-1]['step'] if hist else 0
     return dict(format=RECORD_FORMAT, study=study, cell=dict(cell), config=asdict(cfg), fingerprint=fingerprint,
-                **environment(), wall_s=wall_s, command=command,
+                **code_environment(), wall_s=wall_s, command=command,
                 finished=time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
                 curve=[dict(step=h['step'], **pick(h['test']['mean'])) for h in hist],
                 final=pick(m['final']['mean']), final_full=full if full is not None else whole_test(cfg, out),
@@ -267,6 +275,7 @@ def run_plan(plan_path=f'{RESULTS}/plan.json', root=RESULTS, work='runs/ledger',
         raise LedgerError(f"the code computes numerics {fp}, the plan {plan_path} was registered at {plan['fingerprint']}: records "
                           "made now would not enter its statistics. Check out a commit at the plan's numerics, or register a "
                           "new plan (see nbs/study.ipynb)")
+    code_environment()                                           # what the records will name: the code as imported, now
     todo = missing_cells(plan, read_ledger(root), fp, arm, cells)
     todo = todo[:max_runs] if max_runs else todo
     stale = [m for m in (unfilling_record(plan, c, root, fp) for c in todo) if m]
