@@ -17,8 +17,11 @@ the first step. An alternating preset's depth and pose steps are separate kinds 
   the bytes its ops touch at least (`op_bytes`: every input tensor read once and an output the size of the largest input
   written once, 4 bytes an element), hence its GFLOP/s beside the matmul peak and its GB/s beside a memory probe measured in
   the same rounds (`memory_rate`: `torch.add(a, b, out=c)` on float32 tensors of --probe-mib MiB each, 3 x that size
-  moved): a family far below both is held by per-op overhead, not by the machine.
-Writes --out (JSON) and a Markdown table beside it (.md) that names the command and commit.
+  moved): a family far below both is held by per-op overhead, not by the machine;
+- the bound per probe (`attainable`): each family at the slower of its GFLOP at the peak and its bytes at the probe's rate,
+  summed: no step of these ops, one after the other, is faster, so its share of the peak is the most they allow.
+Writes --out (JSON) and a Markdown table beside it (.md) that names the command and commit. `--render X.json` writes X.md
+again from a measured X.json (nothing is measured; the tables are the library's of today, the numbers the JSON's).
 """
 import argparse, json, statistics
 from pathlib import Path
@@ -37,7 +40,13 @@ def main(argv=None):
     ap.add_argument('--warmup', type=int, default=2, help='untimed steps per kind before the rounds')
     ap.add_argument('--probe-mib', type=float, nargs='+', default=[4., 64.], help='sizes of the memory probe')
     ap.add_argument('--data-path', default='data/synthetic'); ap.add_argument('--out', default='runs/bench/step_account.json')
+    ap.add_argument('--render', metavar='JSON', help='write the .md beside this measured JSON again, measuring nothing')
     a = ap.parse_args(argv)
+    if a.render:
+        src = Path(a.render)
+        if not src.is_file(): ap.error(f"--render {src}: no such file; give a JSON this script wrote (results/benchmarks/step_account_*.json)")
+        src.with_suffix('.md').write_text(account_markdown(json.loads(src.read_text())))
+        print(f"wrote {src.with_suffix('.md')} from {src}"); return
     cfg0 = training.validate(dict(height=a.height, width=a.width, batch_size=a.batch_size, data_path=a.data_path, device='cpu',
                                   progress=False, tensorboard=False))
     training.prepare_data(training.validate({**training.asdict(cfg0), 'progress': True}))    # renders the benchmark if missing

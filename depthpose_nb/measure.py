@@ -21,8 +21,8 @@ from .study import mean_ci, per_round_text
 __all__ = ['FAMILIES', 'VIEWS', 'MONODEPTH2', 'this_command', 'command_record', 'command_markdown', 'parse_run', 'with_seed',
            'timed', 'rounds_and_call_steps', 'round_order', 'timing_configs', 'interleaved_logs', 'rounds_of',
            'measured', 'ratio_per_round', 'summarise', 'step_time_markdown', 'family', 'count_flops', 'memory_rate',
-           'op_bytes', 'matmul_rate', 'Preset', 'batches', 'profile_step', 'flops_of', 'account_row',
-           'account_markdown', 'roofline_markdown', 'rate', 'loader_markdown', 'import_monodepth2',
+           'op_bytes', 'matmul_rate', 'Preset', 'batches', 'profile_step', 'flops_of', 'account_row', 'attainable',
+           'bound_markdown', 'account_markdown', 'roofline_markdown', 'rate', 'loader_markdown', 'import_monodepth2',
            'monodepth2_trainer', 'monodepth2_inputs', 'monodepth2_steps', 'monodepth2_markdown']
 
 # %% ../nbs/55_measure.ipynb #95c0d958
@@ -271,9 +271,38 @@ def account_row(p: Preset, kind: str, times: list, peak: float) -> dict:
     return dict(preset=p.name, step=kind, gflop=g, median_s=s, gflop_per_s=g / s, share_of_peak=g / s / peak,
                 times_s=times, profile_s=prof, profile_share=share, roofline=roof)
 
+# %% ../nbs/55_measure.ipynb #b0a7d3e2
+def attainable(row: dict, peak: float, gbytes_per_s: float) -> dict:
+    """The bound above for one account row (its `roofline` per family): dict(bound_s: the sum over families of
+    max(GFLOP / `peak`, GB / `gbytes_per_s`), share_of_peak: the row's GFLOP / (peak x bound_s), flop_s and bytes_s: the
+    parts of bound_s of the families held by their FLOP and of those held by their bytes)."""
+    flop = {f: v['gflop'] / peak for f, v in row['roofline'].items()}
+    byte = {f: v['gbytes'] / gbytes_per_s for f, v in row['roofline'].items()}
+    flop_s = sum(t for f, t in flop.items() if t > byte[f])
+    bytes_s = sum(t for f, t in byte.items() if t >= flop[f])
+    return dict(bound_s=flop_s + bytes_s, share_of_peak=row['gflop'] / (peak * (flop_s + bytes_s)), flop_s=flop_s, bytes_s=bytes_s)
+
+def bound_markdown(res: dict) -> list:
+    "Per row: its median step, and at each memory probe the bound (`attainable`) in seconds and as a share of the peak."
+    if not res['rows'] or 'roofline' not in res['rows'][0]: return []
+    bw, peak = res['bandwidth_gbytes_per_s'], res['peak_gflop_per_s']
+    probes = sorted(bw, key=float)
+    lines = ['', "The bound with these ops and bytes (see `55_measure`): each family at the slower of its GFLOP at the matmul "
+             "peak and its least bytes at a probe's bandwidth; the share of the peak no step of these ops can pass.", '',
+             '| preset | step | s/step (median) | % of matmul peak | ' + ' | '.join(
+                 f'bound at {float(m):g} MiB probe: s (FLOP-held + bytes-held) | at most % of peak' for m in probes) + ' |',
+             '|' + '---|' * (4 + 2 * len(probes))]
+    for r in res['rows']:
+        cells = []
+        for m in probes:
+            a = attainable(r, peak, bw[m])
+            cells += [f"{a['bound_s']:.2f} ({a['flop_s']:.2f} + {a['bytes_s']:.2f})", f"{100 * a['share_of_peak']:.0f} %"]
+        lines.append(f"| {r['preset']} | {r['step']} | {r['median_s']:.3f} | {100 * r['share_of_peak']:.1f} | " + ' | '.join(cells) + ' |')
+    return lines
+
 # %% ../nbs/55_measure.ipynb #9aec1627
 def account_markdown(res: dict) -> str:
-    "The tables of a step account: per preset and kind of step, its GFLOP, time, rate and profile shares; the roofline."
+    "The tables of a step account: per preset and kind of step, its GFLOP, time, rate and profile shares; the roofline; the bound."
     fams = [f for f, _ in FAMILIES] + ['other']
     head = ['preset', 'step', 'GFLOP', 's/step (median)', 'GFLOP/s', '% of matmul peak'] + fams
     lines = [f"Written by {command_markdown(res['command'])} (torch {res['torch']}, {res['threads']} threads). Matmul peak "
@@ -285,7 +314,7 @@ def account_markdown(res: dict) -> str:
     for r in res['rows']:
         lines.append('| ' + ' | '.join([r['preset'], r['step'], f"{r['gflop']:.1f}", f"{r['median_s']:.3f}", f"{r['gflop_per_s']:.1f}",
                                         f"{100 * r['share_of_peak']:.1f}"] + [f"{100 * r['profile_share'].get(f, 0):.0f} %" for f in fams]) + ' |')
-    lines += roofline_markdown(res)
+    lines += roofline_markdown(res) + bound_markdown(res)
     return '\n'.join(lines) + '\n'
 
 def roofline_markdown(res: dict) -> list:

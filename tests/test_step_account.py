@@ -1,8 +1,11 @@
 """The library of benchmarks/step_account.py and benchmarks/monodepth2_step.py (`depthpose_nb.measure`): the roofline (the
 bytes an op moves at least, the table), monodepth2's inputs (our batch in monodepth2's keys, K per scale) and the error
 for a folder that is not a monodepth2 checkout."""
+import json, pathlib, subprocess, sys
 import pytest, torch
 from depthpose_nb import measure
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def test_op_bytes_counts_inputs_and_the_largest_as_output():
@@ -49,3 +52,23 @@ def test_monodepth2_inputs():
 def test_monodepth2_folder_must_be_a_checkout(tmp_path):
     with pytest.raises(SystemExit, match='no trainer.py there; give a checkout of https://github.com/nianticlabs/monodepth2'):
         measure.import_monodepth2(tmp_path, None)
+
+
+@pytest.mark.parametrize('name', ['step_account_640', 'step_account_320'])
+def test_a_committed_step_account_is_what_its_json_renders(name):
+    "The committed tables (the bound included) are the library's rendering of the committed measurement beside them."
+    res = json.loads((ROOT / 'results' / 'benchmarks' / f'{name}.json').read_text())
+    assert (ROOT / 'results' / 'benchmarks' / f'{name}.md').read_text() == measure.account_markdown(res), \
+        f'run .venv/bin/python benchmarks/step_account.py --render results/benchmarks/{name}.json'
+
+
+def test_render_writes_the_tables_again_and_names_a_missing_file(tmp_path):
+    src = ROOT / 'results' / 'benchmarks' / 'step_account_320.json'
+    (tmp_path / 'a.json').write_bytes(src.read_bytes())
+    run = lambda *a: subprocess.run([sys.executable, str(ROOT / 'benchmarks' / 'step_account.py'), *a], capture_output=True,
+                                    text=True, cwd=tmp_path, timeout=120, env={'OMP_NUM_THREADS': '1', 'PATH': '/usr/bin:/bin'})
+    r = run('--render', 'a.json')
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / 'a.md').read_text() == (ROOT / 'results' / 'benchmarks' / 'step_account_320.md').read_text()
+    r = run('--render', 'missing.json')
+    assert r.returncode == 2 and 'missing.json: no such file' in r.stderr and not (tmp_path / 'missing.md').exists(), r.stderr
