@@ -13,7 +13,7 @@ from .measure import command_markdown
 
 # %% auto #0
 __all__ = ['CONV_OPS', 'spec_of', 'rebuild', 'ConvCalls', 'call_op', 'call_gflop', 'time_alone', 'conv_rows', 'conv_totals',
-           'conv_markdown']
+           'conv_bound', 'account_bounds', 'conv_markdown', 'bounds_markdown']
 
 # %% ../nbs/59_op_rates.ipynb #59a00007
 CONV_OPS = {'aten.convolution.default': 'forward', 'aten.convolution_backward.default': 'backward'}
@@ -89,6 +89,29 @@ def conv_totals(rows: list, peak: float) -> dict:
     return dict(gflop=g, step_s=step, alone_s=alone, step_share_of_peak=g / step / peak, alone_share_of_peak=g / alone / peak,
                 alone_over_step=alone / step)
 
+# %% ../nbs/59_op_rates.ipynb #59a00022
+def conv_bound(conv_alone_s: float, row: dict, peak: float, gbytes_per_s: float) -> dict:
+    """The bound above for one step: its convolutions at `conv_alone_s` (their calls alone, summed), each other family of
+    the account `row` (`measure.account_row`: its `roofline`, GFLOP and GB per family) at max(GFLOP / `peak`, GB /
+    `gbytes_per_s`). dict(bound_s, conv_s, other_s, share_of_peak: the row's GFLOP / (peak x bound_s))."""
+    other = sum(max(v['gflop'] / peak, v['gbytes'] / gbytes_per_s) for f, v in row['roofline'].items() if f != 'convolution')
+    bound = conv_alone_s + other
+    return dict(bound_s=bound, conv_s=conv_alone_s, other_s=other, share_of_peak=row['gflop'] / (peak * bound))
+
+def account_bounds(steps: list, account: dict, peak: float) -> list:
+    """Per step of a conv_rates run (`steps`: preset, step, totals) that the step `account` (step_account.py's JSON) also
+    measured: its account seconds and, per memory probe of the account, `conv_bound`."""
+    rows = {(r['preset'], r['step']): r for r in account['rows']}
+    out = []
+    for s in steps:
+        r = rows.get((s['preset'], s['step']))
+        if r is None: continue
+        out.append(dict(preset=s['preset'], step=s['step'], median_s=r['median_s'], gflop=r['gflop'],
+                        conv_gflop_account=r['roofline']['convolution']['gflop'], conv_gflop_here=s['totals']['gflop'],
+                        probes={m: conv_bound(s['totals']['alone_s'], r, peak, bw) for m, bw in account['bandwidth_gbytes_per_s'].items()}))
+    return out
+
+
 # %% ../nbs/59_op_rates.ipynb #59a00018
 def conv_markdown(res: dict, top: int = 12) -> str:
     "The page: per preset and kind of step, the totals, then its `top` configurations by time in the step."
@@ -114,4 +137,22 @@ def conv_markdown(res: dict, top: int = 12) -> str:
             lines.append(f"| {r['kind']} | {x(r['input'])} | {x(r['weight'])} | {x(r['stride'])} | {r['groups']} | "
                          f"{'yes' if r['channels_last'] else 'no'} | {r['count']} | {r['gflop']:.2f} | {1e3 * r['step_s']:.1f} | "
                          f"{1e3 * r['alone_s']:.1f} | {r['gflop'] / r['alone_s']:.1f} | {100 * r['gflop'] / r['alone_s'] / peak:.0f} % |")
-    return '\n'.join(lines) + '\n'
+    return '\n'.join(lines + bounds_markdown(res)) + '\n'
+
+def bounds_markdown(res: dict) -> list:
+    "Per step in `res['bounds']` (`account_bounds`; none: no lines): the account's step, its convolutions alone, the bound per probe."
+    if not res.get('bounds'): return []
+    probes = sorted(res['bounds'][0]['probes'], key=float)
+    lines = ['', f"The bound with the convolutions at their seconds alone and every other family of the step account "
+             f"(`{res['account']}`) at the slower of its GFLOP at the peak and its bytes at a probe's bandwidth (`conv_bound`).", '',
+             '| preset | step | s/step (account median) | conv GFLOP here / in the account | ' + ' | '.join(
+                 f'bound at {float(m):g} MiB probe: s (conv alone + other families) | at most % of peak' for m in probes) + ' |',
+             '|' + '---|' * (4 + 2 * len(probes))]
+    for b in res['bounds']:
+        cells = []
+        for m in probes:
+            q = b['probes'][m]
+            cells += [f"{q['bound_s']:.2f} ({q['conv_s']:.2f} + {q['other_s']:.2f})", f"{100 * q['share_of_peak']:.0f} %"]
+        lines.append(f"| {b['preset']} | {b['step']} | {b['median_s']:.3f} | {b['conv_gflop_here']:.1f} / {b['conv_gflop_account']:.1f} | "
+                     + ' | '.join(cells) + ' |')
+    return lines

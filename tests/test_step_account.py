@@ -1,4 +1,4 @@
-"""The library of benchmarks/step_account.py and benchmarks/monodepth2_step.py (`depthpose_nb.measure`): the roofline (the
+"""The library of benchmarks/step_account.py, benchmarks/conv_rates.py and benchmarks/monodepth2_step.py (`depthpose_nb.measure`): the roofline (the
 bytes an op moves at least, the table), monodepth2's inputs (our batch in monodepth2's keys, K per scale) and the error
 for a folder that is not a monodepth2 checkout."""
 import json, pathlib, subprocess, sys
@@ -72,3 +72,15 @@ def test_render_writes_the_tables_again_and_names_a_missing_file(tmp_path):
     assert (tmp_path / 'a.md').read_text() == (ROOT / 'results' / 'benchmarks' / 'step_account_320.md').read_text()
     r = run('--render', 'missing.json')
     assert r.returncode == 2 and 'missing.json: no such file' in r.stderr and not (tmp_path / 'missing.md').exists(), r.stderr
+
+
+def test_conv_rates_checks_its_account_before_measuring(tmp_path):
+    "benchmarks/conv_rates.py --account: a missing file and an account of another size each stop it with what to do, at once."
+    run = lambda *a: subprocess.run([sys.executable, str(ROOT / 'benchmarks' / 'conv_rates.py'), *a], capture_output=True,
+                                    text=True, cwd=tmp_path, timeout=120, env={'OMP_NUM_THREADS': '1', 'PATH': '/usr/bin:/bin'})
+    r = run('--account', 'missing.json')
+    assert r.returncode == 1 and 'missing.json: no such file; write one with benchmarks/step_account.py' in r.stderr, r.stderr
+    (tmp_path / 'a.json').write_bytes((ROOT / 'results' / 'benchmarks' / 'step_account_320.json').read_bytes())
+    r = run('--account', 'a.json', '--height', '192', '--width', '640', '--data-path', str(tmp_path / 'none'))
+    assert r.returncode == 1 and 'measured height, width, batch (96, 320, 4); this run is (192, 640, 4)' in r.stderr, r.stderr
+    assert not (tmp_path / 'none').exists() and not (tmp_path / 'runs').exists()     # nothing rendered, nothing written
