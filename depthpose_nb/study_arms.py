@@ -86,6 +86,10 @@ def _gap(x, y) -> float:
     if math.isnan(x) or math.isnan(y): return 0. if math.isnan(x) and math.isnan(y) else math.inf
     return abs(x - y)
 
+def _known(d: float | None) -> float | None:
+    "Helper: the difference `d`, or None where it is inf (a value one record lacks: unknown, and JSON holds no inf)."
+    return None if d is None or math.isinf(d) else d
+
 def curve_differences(a: dict, b: dict, steps) -> list:
     """Helper: [(metric, step, |difference|)] between records `a` and `b` at each of `steps` that both learning curves
     test, for each metric of `ledger.CURVE_KEYS` that either point holds, restricted to those an imported record kept
@@ -101,7 +105,8 @@ def prefix_checks(plan: dict, arm: dict, by_cell: dict, tol: float = PREFIX_TOL)
     `arm` (and its baseline) and seed whose two cells are in `by_cell` ({cell_id: record}), `curve_differences` at the
     trained steps (1 .. the primary setting's epochs x steps_per_epoch) and, apart, at step 0. Returns dict(setting, upto,
     tol, pairs, long_filled, partners_filled, checks=[dict(cell, of, imported, steps, values, worst, untrained_diff, agree,
-    exact)]): `worst` dict(metric, step, diff) the largest difference (diff None: a value one record lacks), `agree` every
+    exact)]): `worst` dict(metric, step, diff) the largest difference (diff None: a value one record lacks; so too
+    `untrained_diff`, the largest at step 0), `agree` every
     value within `tol`, `exact` all identical (both need a trained value). None: no primary arm, or it is `arm`'s setting."""
     base = arm.get('baseline', 'baseline')
     prim, cfg = primary_config(plan, base)
@@ -116,8 +121,8 @@ def prefix_checks(plan: dict, arm: dict, by_cell: dict, tol: float = PREFIX_TOL)
         w = max(diffs, key=lambda d: d[2], default=None)
         out.append(dict(cell=long_id, of=main_id, imported=bool(b.get('imported')),
                         steps=sorted({t for _, t, _ in diffs}), values=len(diffs),
-                        worst=w and dict(metric=w[0], step=w[1], diff=None if math.isinf(w[2]) else w[2]),
-                        untrained_diff=max((d for *_, d in zero), default=None),
+                        worst=w and dict(metric=w[0], step=w[1], diff=_known(w[2])),
+                        untrained_diff=_known(max((d for *_, d in zero), default=None)),
                         agree=bool(diffs) and w[2] <= tol, exact=bool(diffs) and w[2] == 0))
     return dict(setting=prim['setting'], upto=total, tol=tol, pairs=len(pairs), checks=out,
                 long_filled=sum(l in by_cell for l, _ in pairs), partners_filled=sum(m in by_cell for _, m in pairs))
