@@ -16,7 +16,8 @@ from .files import git_commit
 from .training import step_plan
 
 # %% auto #0
-__all__ = ['STUDY_ROWS', 'PAPER_ROW', 'updates_per_network', 'row_config', 't975', 'mean_ci', 'per_round_text', 'environment']
+__all__ = ['STUDY_ROWS', 'PAPER_ROW', 'updates_per_network', 'row_config', 't975', 'mean_ci', 'per_round_text', 'cpu_model',
+           'cpu_name', 'environment']
 
 # %% ../nbs/51_study.ipynb #c05c93f1
 STUDY_ROWS = {             # name: the TrainConfig fields the row sets on top of the study's base settings
@@ -104,8 +105,24 @@ def _inline_html(text: str) -> str:
     t = html.escape(text, quote=False)
     return re.sub(r'\*([^*]+)\*', r'<em>\1</em>', re.sub(r'`([^`]+)`', r'<code>\1</code>', t))
 
+def cpu_model(cpuinfo: str | None = None) -> str:
+    """Helper: the CPU's model name: the first 'model name' line of `cpuinfo` (Linux's /proc/cpuinfo text, read when None),
+    else `platform.processor()`, else 'unknown'."""
+    if cpuinfo is None:
+        try: cpuinfo = Path('/proc/cpuinfo').read_text()
+        except OSError: cpuinfo = ''
+    names = [l.split(':', 1)[1].strip() for l in cpuinfo.splitlines() if l.split(':', 1)[0].strip() == 'model name' and ':' in l]
+    return (names[0] if names else '') or platform.processor() or 'unknown'
+
+def cpu_name() -> str:
+    """Helper: the CPU that computes, as far as the numerics depend on it: `cpu_model` and the vector instruction set ATen
+    dispatches its CPU kernels to (`torch.backends.cpu.get_cpu_capability()`: 'AVX2', 'AVX512', ...), e.g. 'AMD EPYC
+    (AVX512)'. Kernels of another set sum in another order: one seed's runs agree bit for bit only on CPUs alike."""
+    return f"{cpu_model()} ({torch.backends.cpu.get_cpu_capability()})"
+
 def environment() -> dict:
-    "Helper: what produced the report: commit (with '+dirty' when the tree differs), torch, python, CPU threads, GPU."
+    """Helper: what produced the report (or a record): commit (with '+dirty' when the tree differs), torch, python, machine,
+    CPU (`cpu_name`), CPU threads, GPU."""
     commit = git_commit(Path(training.__file__).resolve().parents[1], dirty=True) or 'unknown'
-    return dict(commit=commit, torch=torch.__version__, python=platform.python_version(), machine=platform.machine(),
+    return dict(commit=commit, torch=torch.__version__, python=platform.python_version(), machine=platform.machine(), cpu=cpu_name(),
                 cpu_threads=torch.get_num_threads(), gpu=torch.cuda.get_device_name(0) if torch.cuda.is_available() else None)
