@@ -106,18 +106,26 @@ def _inline_html(text: str) -> str:
     return re.sub(r'\*([^*]+)\*', r'<em>\1</em>', re.sub(r'`([^`]+)`', r'<code>\1</code>', t))
 
 def cpu_model(cpuinfo: str | None = None) -> str:
-    """Helper: the CPU's model name: the first 'model name' line of `cpuinfo` (Linux's /proc/cpuinfo text, read when None),
-    else `platform.processor()`, else 'unknown'."""
+    """Helper: the CPU's model: from `cpuinfo` (Linux's /proc/cpuinfo text, read when None) its first core's 'model name'
+    with its 'cpu family' and 'model' numbers (a virtual machine may show a bare 'AMD EPYC' for several generations),
+    e.g. 'AMD EPYC, family 26 model 2'; else `platform.processor()`, else 'unknown'."""
     if cpuinfo is None:
         try: cpuinfo = Path('/proc/cpuinfo').read_text()
         except OSError: cpuinfo = ''
-    names = [l.split(':', 1)[1].strip() for l in cpuinfo.splitlines() if l.split(':', 1)[0].strip() == 'model name' and ':' in l]
-    return (names[0] if names else '') or platform.processor() or 'unknown'
+    first = {}
+    for line in cpuinfo.splitlines():
+        if not line.strip() and first: break                               # the first core's block ends
+        k, sep, v = line.partition(':')
+        if sep: first.setdefault(k.strip(), v.strip())
+    if not first.get('model name'): return platform.processor() or 'unknown'
+    nums = [f'{k} {first[f]}' for k, f in (('family', 'cpu family'), ('model', 'model')) if first.get(f)]
+    return ', '.join([first['model name'], ' '.join(nums)] if nums else [first['model name']])
 
 def cpu_name() -> str:
     """Helper: the CPU that computes, as far as the numerics depend on it: `cpu_model` and the vector instruction set ATen
-    dispatches its CPU kernels to (`torch.backends.cpu.get_cpu_capability()`: 'AVX2', 'AVX512', ...), e.g. 'AMD EPYC
-    (AVX512)'. Kernels of another set sum in another order: one seed's runs agree bit for bit only on CPUs alike."""
+    dispatches its CPU kernels to (`torch.backends.cpu.get_cpu_capability()`: 'AVX2', 'AVX512', ...), e.g. 'AMD EPYC,
+    family 26 model 2 (AVX512)'. One seed's runs agree bit for bit only on CPUs alike: on another kind the kernels (and
+    numpy's, which render the benchmark) round differently, and the difference grows as training goes on."""
     return f"{cpu_model()} ({torch.backends.cpu.get_cpu_capability()})"
 
 def environment() -> dict:
