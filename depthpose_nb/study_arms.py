@@ -105,9 +105,10 @@ def prefix_checks(plan: dict, arm: dict, by_cell: dict, tol: float = PREFIX_TOL)
     `arm` (and its baseline) and seed whose two cells are in `by_cell` ({cell_id: record}), `curve_differences` at the
     trained steps (1 .. the primary setting's epochs x steps_per_epoch) and, apart, at step 0. Returns dict(setting, upto,
     tol, pairs, long_filled, partners_filled, checks=[dict(cell, of, imported, steps, values, worst, untrained_diff, agree,
-    exact)]): `worst` dict(metric, step, diff) the largest difference (diff None: a value one record lacks; so too
-    `untrained_diff`, the largest at step 0), `agree` every
-    value within `tol`, `exact` all identical (both need a trained value). None: no primary arm, or it is `arm`'s setting."""
+    exact, cpus)]): `worst` dict(metric, step, diff) the largest difference (diff None: a value one record lacks; so too
+    `untrained_diff`, the largest at step 0), `agree` every value within `tol`, `exact` all identical (both need a trained
+    value), `cpus` the CPU each record names (`study.cpu_name`; None: not recorded). None: no primary arm, or it is `arm`'s
+    setting."""
     base = arm.get('baseline', 'baseline')
     prim, cfg = primary_config(plan, base)
     if prim is None or prim['setting'] == arm['setting']: return None
@@ -123,7 +124,7 @@ def prefix_checks(plan: dict, arm: dict, by_cell: dict, tol: float = PREFIX_TOL)
                         steps=sorted({t for _, t, _ in diffs}), values=len(diffs),
                         worst=w and dict(metric=w[0], step=w[1], diff=_known(w[2])),
                         untrained_diff=_known(max((d for *_, d in zero), default=None)),
-                        agree=bool(diffs) and w[2] <= tol, exact=bool(diffs) and w[2] == 0))
+                        agree=bool(diffs) and w[2] <= tol, exact=bool(diffs) and w[2] == 0, cpus=[a.get('cpu'), b.get('cpu')]))
     return dict(setting=prim['setting'], upto=total, tol=tol, pairs=len(pairs), checks=out,
                 long_filled=sum(l in by_cell for l, _ in pairs), partners_filled=sum(m in by_cell for _, m in pairs))
 

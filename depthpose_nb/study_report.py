@@ -215,10 +215,19 @@ def budget_text(arm: dict) -> str:
             f"{'the same at every length' if len(signs) <= 1 else 'not the same at every length'}; {apart} of the {len(pts)} "
             f"intervals {'excludes' if apart == 1 else 'exclude'} zero (unadjusted: a description of the trend, not a test)." + wait)
 
+def _cpu_note(check: dict) -> str:
+    """Helper: for a pair of `prefix_checks` that differs, whether its two records ran on CPUs alike (`cpus`): '' when both
+    name the same CPU (or the check says nothing of them), else why they are not expected to agree to the last bit."""
+    cpus = check.get('cpus')
+    if not cpus or (None not in cpus and cpus[0] == cpus[1]): return ''
+    if None in cpus: return '; one record or both name no CPU: runs on other kinds of CPU are not expected to agree'
+    return f'; trained on different CPUs, {cpus[0]} and {cpus[1]}, which are not expected to agree'
+
 def prefix_text(prefix: dict | None) -> str:
     """Helper: the budget arm's `prefix_checks` in words: the plan's premise, how many long records agree with the
-    primary setting's run of their seed within the tolerance (and exactly), each other one by its largest difference, and
-    what the test code alone makes (step 0) where the partner is an imported take-off run."""
+    primary setting's run of their seed within the tolerance (and exactly), each other one by its largest difference (and,
+    `_cpu_note`, where its two records are not known to come from CPUs alike), and what the test code alone makes (step 0)
+    where the partner is an imported take-off run."""
     if not prefix: return ''
     checks, st = prefix['checks'], prefix['setting']
     head = (f"The plan's long setting assumes that a long run's first {prefix['upto']:,} steps repeat the {st} setting's run "
@@ -230,7 +239,7 @@ def prefix_text(prefix: dict | None) -> str:
         w = c['worst']
         if w is None: return f"{c['cell']} shares no trained step with {c['of']}"
         what = f"{NAMES.get(w['metric'], w['metric'])} at step {w['step']:,}"
-        return (f"{c['cell']} differs from {c['of']} by {w['diff']:.2g} ({what})" if w['diff'] is not None else
+        return (f"{c['cell']} differs from {c['of']} by {w['diff']:.2g} ({what}{_cpu_note(c)})" if w['diff'] is not None else
                 f"{c['cell']} and {c['of']} differ in {what}: a value only one of them holds")
     imp = [c['untrained_diff'] for c in checks if c['imported'] and c['untrained_diff'] is not None]
     agree = sum(c['agree'] for c in checks)

@@ -142,19 +142,27 @@ def test_the_warm_prose_names_every_checkpoint_the_warm_records_start_from():
 
 def test_the_prefix_tolerance_stands_above_what_the_test_code_alone_makes():
     """study_arms.PREFIX_TOL: two tests of one training agree within it. The committed main records show what the test
-    code alone makes: on the same untrained networks (step 0, one seed) the runner's records agree exactly, and the
-    imported take-off runs (an earlier commit's test path) differ from them by at most the value 53_study_arms states
-    (7.9e-7), which the tolerance exceeds tenfold."""
+    code alone makes: on the same untrained networks (step 0, one seed) the runner's records made on one kind of CPU
+    agree exactly, and the imported take-off runs (an earlier commit's test path) differ from them by at most the value
+    53_study_arms states (7.9e-7), which the tolerance exceeds tenfold. The runner's records come from two kinds of CPU
+    (53_study_arms: the benchmark renders, and the kernels round, differently on each): one seed's step-0 tests take at
+    most two values, which differ by at most the 2.4e-6 that notebook states; records that name the same CPU agree."""
     from depthpose_nb import study_arms
     recs = [r for r in ledger.read_ledger(RESULTS) if r['cell']['setting'] == 'main']
     by_seed = {}
     for r in recs: by_seed.setdefault(r['cell']['seed'], []).append(r)
-    runner, mixed = [], []
+    runner, mixed, same_cpu, kinds = [], [], [], []
     for rs in by_seed.values():
         made = [r for r in rs if not r.get('imported')]
-        runner += [d for i, a in enumerate(made) for b in made[i + 1:] for *_, d in study_arms.curve_differences(a, b, [0])]
+        pairs = [(a, b) for i, a in enumerate(made) for b in made[i + 1:]]
+        runner += [d for a, b in pairs for *_, d in study_arms.curve_differences(a, b, [0])]
+        same_cpu += [d for a, b in pairs if a.get('cpu') and a.get('cpu') == b.get('cpu')
+                     for *_, d in study_arms.curve_differences(a, b, [0])]
+        kinds.append(len({tuple(sorted((k, v) for k, v in r['curve'][0].items() if k != 'step')) for r in made}))
         mixed += [d for a in rs if a.get('imported') for b in made for *_, d in study_arms.curve_differences(a, b, [0])]
-    assert runner and mixed and max(runner) == 0., max(runner)
+    assert runner and mixed and max(kinds) <= 2 and not any(same_cpu), (kinds, same_cpu and max(same_cpu))
+    assert f'{max(runner):.1e}' == '2.4e-06', max(runner)
     assert f'{max(mixed):.1e}' == '7.9e-07', max(mixed)
     nb = (ROOT / 'nbs' / '53_study_arms.ipynb').read_text()
     assert 'up to 7.9e-7' in nb and study_arms.PREFIX_TOL >= 10 * max(mixed)
+    assert 'ATE5 by 2.4e-6 at seed 7' in nb and study_arms.PREFIX_TOL >= 4 * max(runner)
