@@ -168,10 +168,10 @@ def whole_test(cfg, out_dir) -> dict:
 
 @functools.cache
 def code_environment() -> dict:
-    """Helper: the `environment()` (commit, torch, Python, machine, threads, GPU) of the code this process runs, taken at
-    the first call and kept: `run_plan` calls it before it trains, so a record names the commit its code was imported
-    at, not the one the checkout points to when the record is written (a sitting commits each record as it goes, and
-    edits made while a cell trains are not in the code that trains it)."""
+    """Helper: the `environment()` (commit, torch, Python, machine, CPU, threads, GPU) of the code this process runs,
+    taken at the first call and kept: `run_plan` calls it before it trains, so a record names the commit its code was
+    imported at, not the one the checkout points to when the record is written (a sitting commits each record as it
+    goes, and edits made while a cell trains are not in the code that trains it)."""
     return environment()
 
 def record_from_run(out_dir, cell: dict, cfg, fingerprint: str, study: str, wall_s: float, command: str,
