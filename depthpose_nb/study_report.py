@@ -226,8 +226,8 @@ def _cpu_note(check: dict) -> str:
 def prefix_text(prefix: dict | None) -> str:
     """Helper: the budget arm's `prefix_checks` in words: the plan's premise, how many long records agree with the
     primary setting's run of their seed within the tolerance (and exactly), each other one by its largest difference (and,
-    `_cpu_note`, where its two records are not known to come from CPUs alike), and what the test code alone makes (step 0)
-    where the partner is an imported take-off run."""
+    `_cpu_note`, where its two records are not known to come from CPUs alike), and what the test code (and another
+    machine) alone makes (step 0) where the partner is an imported take-off run."""
     if not prefix: return ''
     checks, st = prefix['checks'], prefix['setting']
     head = (f"The plan's long setting assumes that a long run's first {prefix['upto']:,} steps repeat the {st} setting's run "
@@ -248,7 +248,7 @@ def prefix_text(prefix: dict | None) -> str:
             f"within {prefix['tol']:g} ({sum(c['exact'] for c in checks)} exactly)"
             + ''.join(f'; {odd(c)}' for c in checks if not c['agree'])
             + (f". Where the {st} record is an imported take-off run, tested by an earlier commit's code, the two tests of the "
-               f"same untrained networks (step 0) differ by up to {max(imp):.2g}: what the test code alone makes" if imp else '')
+               f"same untrained networks (step 0) differ by up to {max(imp):.2g}: what the test code (and another machine) alone makes" if imp else '')
             + '.')
 
 def paper_table3(summary: dict, by_cell: dict, setting: str) -> list:
