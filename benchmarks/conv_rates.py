@@ -16,6 +16,7 @@ import argparse, json, statistics
 from pathlib import Path
 import torch
 
+from depthpose_nb.study import cpu_name
 from depthpose_nb import training
 from depthpose_nb.measure import parse_run, this_command, Preset, batches, matmul_rate
 from depthpose_nb.op_rates import ConvCalls, conv_rows, conv_totals, conv_markdown, account_bounds
@@ -63,7 +64,7 @@ def main(argv=None):
               f"({100 * t['step_share_of_peak']:.0f} % / {100 * t['alone_share_of_peak']:.0f} % of the peak)", flush=True)
     bounds = account_bounds(steps, account, peak) if account else []
     res = dict(settings=vars(a), account=a.account, bounds=bounds, command=this_command('benchmarks/conv_rates.py'),
-               torch=torch.__version__, threads=torch.get_num_threads(), matmul_peaks_gflop_per_s=peaks, peak_gflop_per_s=peak, steps=steps)
+               torch=torch.__version__, threads=torch.get_num_threads(), cpu=cpu_name(), matmul_peaks_gflop_per_s=peaks, peak_gflop_per_s=peak, steps=steps)
     out = Path(a.out); out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(res, indent=1) + '\n'); out.with_suffix('.md').write_text(conv_markdown(res))
     print(f"wrote {out} and {out.with_suffix('.md')}")

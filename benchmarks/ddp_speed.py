@@ -14,6 +14,7 @@ import argparse, json, platform, statistics, tempfile
 from pathlib import Path
 import torch
 
+from depthpose_nb.study import cpu_name
 from depthpose_nb import training
 from depthpose_nb.measure import this_command, command_markdown
 
@@ -41,7 +42,7 @@ def main(argv=None):
     a = p.parse_args(argv)
     if a.global_batch % a.nproc: p.error(f"--global-batch {a.global_batch} is not a multiple of --nproc {a.nproc}")
     training.prepare_data(training.validate(dict(data_path=a.data_path, progress=False)))     # render the benchmark once
-    res = dict(machine=dict(platform=platform.platform(), processor=platform.processor(), torch=torch.__version__,
+    res = dict(machine=dict(platform=platform.platform(), processor=cpu_name(), torch=torch.__version__,
                             threads=torch.get_num_threads()), settings=vars(a), presets={})
     for name in a.presets:
         one = run(name, 1, a.global_batch, a.steps, a.warmup, a.data_path, a.height, a.width)

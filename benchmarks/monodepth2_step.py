@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from depthpose_nb.study import cpu_name
 from depthpose_nb import training
 from depthpose_nb.measure import (parse_run, this_command, command_markdown, rounds_and_call_steps, round_order, rounds_of,
                                   summarise, ratio_per_round, timing_configs, MONODEPTH2, import_monodepth2,
@@ -73,7 +74,7 @@ def main(argv=None):
             logs[name] = [json.loads(l) for l in (Path(c.out_dir) / 'log.jsonl').read_text().splitlines()]
     losses = [r['loss'] for r in logs[MONODEPTH2]]
     if not all(np.isfinite(losses)): sys.exit(f"monodepth2's loss is not finite: {losses}")
-    res = dict(machine=dict(platform=platform.platform(), processor=platform.processor(), torch=torch.__version__,
+    res = dict(machine=dict(platform=platform.platform(), processor=cpu_name(), torch=torch.__version__,
                             threads=torch.get_num_threads(), device=str(dev)),
                settings={k: str(v) for k, v in vars(a).items()}, monodepth2_loss=losses, entries={})
     for name in names:

@@ -27,6 +27,7 @@ import argparse, json, statistics
 from pathlib import Path
 import torch
 
+from depthpose_nb.study import cpu_name
 from depthpose_nb import training
 from depthpose_nb.measure import (parse_run, this_command, Preset, batches, matmul_rate, memory_rate, account_row,
                                   account_markdown)
@@ -73,7 +74,7 @@ def main(argv=None):
             rows.append(account_row(p, k, times[p.name, k], peak)); g, s = rows[-1]['gflop'], rows[-1]['median_s']
             print(f"{p.name:10s} {k:6s} {g:7.1f} GFLOP {s:6.3f} s {g / s:6.1f} GFLOP/s {100 * g / s / peak:5.1f} % of peak", flush=True)
     res = dict(settings=vars(a), command=this_command('benchmarks/step_account.py'), torch=torch.__version__,
-               threads=torch.get_num_threads(), matmul_peaks_gflop_per_s=peaks, peak_gflop_per_s=peak,
+               threads=torch.get_num_threads(), cpu=cpu_name(), matmul_peaks_gflop_per_s=peaks, peak_gflop_per_s=peak,
                memory_probe_gbytes_per_s={str(m): v for m, v in mem.items()},
                bandwidth_gbytes_per_s={str(m): v for m, v in bandwidth.items()}, rows=rows)
     out = Path(a.out); out.parent.mkdir(parents=True, exist_ok=True)

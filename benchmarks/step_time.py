@@ -25,6 +25,7 @@ import argparse, json, platform
 from pathlib import Path
 import torch
 
+from depthpose_nb.study import cpu_name
 from depthpose_nb import training, icp, epipolar, geometry
 from depthpose_nb.measure import (parse_run, this_command, command_markdown, timed, rounds_and_call_steps, interleaved_logs,
                                   rounds_of, measured, ratio_per_round, summarise, step_time_markdown)
@@ -55,7 +56,7 @@ def main(argv=None):
     batch = torch.utils.data.default_collate([train_ds[i] for i in range(a.batch_size)])
     batch = {k: v.to(dev) if torch.is_tensor(v) else v for k, v in batch.items()}
     sync = torch.cuda.synchronize if dev.type == 'cuda' else (lambda: None)
-    res = dict(machine=dict(platform=platform.platform(), processor=platform.processor(), torch=torch.__version__,
+    res = dict(machine=dict(platform=platform.platform(), processor=cpu_name(), torch=torch.__version__,
                             threads=torch.get_num_threads(), device=str(dev)),
                settings=vars(a), presets={})
     # the run's own loop (training.train), each preset's objective from the first step; each step's train_step time is
