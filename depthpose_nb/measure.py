@@ -22,8 +22,8 @@ __all__ = ['FAMILIES', 'VIEWS', 'MONODEPTH2', 'this_command', 'command_record', 
            'timed', 'rounds_and_call_steps', 'round_order', 'timing_configs', 'interleaved_logs', 'rounds_of',
            'measured', 'ratio_per_round', 'summarise', 'step_time_markdown', 'family', 'count_flops', 'memory_rate',
            'op_bytes', 'matmul_rate', 'Preset', 'batches', 'profile_step', 'flops_of', 'account_row', 'attainable',
-           'bound_markdown', 'account_markdown', 'roofline_markdown', 'rate', 'loader_markdown', 'import_monodepth2',
-           'monodepth2_trainer', 'monodepth2_inputs', 'monodepth2_steps', 'monodepth2_markdown']
+           'bound_table', 'bound_markdown', 'account_markdown', 'roofline_markdown', 'rate', 'loader_markdown',
+           'import_monodepth2', 'monodepth2_trainer', 'monodepth2_inputs', 'monodepth2_steps', 'monodepth2_markdown']
 
 # %% ../nbs/55_measure.ipynb #95c0d958
 def this_command(script: str = 'benchmarks/short_runs.py') -> dict:
@@ -282,23 +282,28 @@ def attainable(row: dict, peak: float, gbytes_per_s: float) -> dict:
     bytes_s = sum(t for f, t in byte.items() if t >= flop[f])
     return dict(bound_s=flop_s + bytes_s, share_of_peak=row['gflop'] / (peak * (flop_s + bytes_s)), flop_s=flop_s, bytes_s=bytes_s)
 
+def bound_table(intro: str, lead: list, parts: str, keys: tuple, rows: list) -> list:
+    """Helper: the Markdown lines of a bound table: `intro`, then a head of the `lead` columns and, per memory probe, the
+    bound in seconds with its two parts (named `parts`; the bounds' `keys`) and as a share of the peak. `rows`:
+    [(lead cells, {probe MiB: dict(bound_s, share_of_peak, *keys)})], every row over the same probes."""
+    probes = sorted(rows[0][1], key=float)
+    lines = ['', intro, '', '| ' + ' | '.join(lead) + ' | ' + ' | '.join(
+                 f'bound at {float(m):g} MiB probe: s ({parts}) | at most % of peak' for m in probes) + ' |',
+             '|' + '---|' * (len(lead) + 2 * len(probes))]
+    for cells, by in rows:
+        lines.append('| ' + ' | '.join(cells + [x for m in probes for x in (
+            f"{by[m]['bound_s']:.2f} ({by[m][keys[0]]:.2f} + {by[m][keys[1]]:.2f})", f"{100 * by[m]['share_of_peak']:.0f} %")]) + ' |')
+    return lines
+
 def bound_markdown(res: dict) -> list:
     "Per row: its median step, and at each memory probe the bound (`attainable`) in seconds and as a share of the peak."
     if not res['rows'] or 'roofline' not in res['rows'][0]: return []
     bw, peak = res['bandwidth_gbytes_per_s'], res['peak_gflop_per_s']
-    probes = sorted(bw, key=float)
-    lines = ['', "The bound with these ops and bytes (see `55_measure`): each family at the slower of its GFLOP at the matmul "
-             "peak and its least bytes at a probe's bandwidth; the share of the peak no step of these ops can pass.", '',
-             '| preset | step | s/step (median) | % of matmul peak | ' + ' | '.join(
-                 f'bound at {float(m):g} MiB probe: s (FLOP-held + bytes-held) | at most % of peak' for m in probes) + ' |',
-             '|' + '---|' * (4 + 2 * len(probes))]
-    for r in res['rows']:
-        cells = []
-        for m in probes:
-            a = attainable(r, peak, bw[m])
-            cells += [f"{a['bound_s']:.2f} ({a['flop_s']:.2f} + {a['bytes_s']:.2f})", f"{100 * a['share_of_peak']:.0f} %"]
-        lines.append(f"| {r['preset']} | {r['step']} | {r['median_s']:.3f} | {100 * r['share_of_peak']:.1f} | " + ' | '.join(cells) + ' |')
-    return lines
+    return bound_table("The bound with these ops and bytes (see `55_measure`): each family at the slower of its GFLOP at the "
+                       "matmul peak and its least bytes at a probe's bandwidth; the share of the peak no step of these ops can pass.",
+                       ['preset', 'step', 's/step (median)', '% of matmul peak'], 'FLOP-held + bytes-held', ('flop_s', 'bytes_s'),
+                       [([r['preset'], r['step'], f"{r['median_s']:.3f}", f"{100 * r['share_of_peak']:.1f}"],
+                         {m: attainable(r, peak, b) for m, b in bw.items()}) for r in res['rows']])
 
 # %% ../nbs/55_measure.ipynb #9aec1627
 def account_markdown(res: dict) -> str:

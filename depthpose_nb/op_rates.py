@@ -9,7 +9,7 @@ import torch
 from torch.utils._python_dispatch import TorchDispatchMode
 from torch.utils.flop_counter import FlopCounterMode
 
-from .measure import command_markdown
+from .measure import bound_table, command_markdown
 
 # %% auto #0
 __all__ = ['CONV_OPS', 'spec_of', 'rebuild', 'ConvCalls', 'call_op', 'call_gflop', 'time_alone', 'conv_rows', 'conv_totals',
@@ -52,9 +52,9 @@ class ConvCalls(TorchDispatchMode):
 
 # %% ../nbs/59_op_rates.ipynb #59a00013
 def call_op(name: str):
-    "Helper: the operator of a configuration's name ('aten.convolution.default')."
-    return {'aten.convolution.default': torch.ops.aten.convolution.default,
-            'aten.convolution_backward.default': torch.ops.aten.convolution_backward.default}[name]
+    "Helper: the operator a dispatched call's name ('aten.convolution.default': namespace, operator, overload) stands for."
+    ns, op, overload = name.split('.')
+    return getattr(getattr(getattr(torch.ops, ns), op), overload)
 
 def call_gflop(name: str, spec: tuple) -> float:
     "Counted GFLOP of one call of configuration `spec` of the operator `name` (`FlopCounterMode`)."
@@ -142,17 +142,9 @@ def conv_markdown(res: dict, top: int = 12) -> str:
 def bounds_markdown(res: dict) -> list:
     "Per step in `res['bounds']` (`account_bounds`; none: no lines): the account's step, its convolutions alone, the bound per probe."
     if not res.get('bounds'): return []
-    probes = sorted(res['bounds'][0]['probes'], key=float)
-    lines = ['', f"The bound with the convolutions at their seconds alone and every other family of the step account "
-             f"(`{res['account']}`) at the slower of its GFLOP at the peak and its bytes at a probe's bandwidth (`conv_bound`).", '',
-             '| preset | step | s/step (account median) | conv GFLOP here / in the account | ' + ' | '.join(
-                 f'bound at {float(m):g} MiB probe: s (conv alone + other families) | at most % of peak' for m in probes) + ' |',
-             '|' + '---|' * (4 + 2 * len(probes))]
-    for b in res['bounds']:
-        cells = []
-        for m in probes:
-            q = b['probes'][m]
-            cells += [f"{q['bound_s']:.2f} ({q['conv_s']:.2f} + {q['other_s']:.2f})", f"{100 * q['share_of_peak']:.0f} %"]
-        lines.append(f"| {b['preset']} | {b['step']} | {b['median_s']:.3f} | {b['conv_gflop_here']:.1f} / {b['conv_gflop_account']:.1f} | "
-                     + ' | '.join(cells) + ' |')
-    return lines
+    return bound_table(f"The bound with the convolutions at their seconds alone and every other family of the step account "
+                       f"(`{res['account']}`) at the slower of its GFLOP at the peak and its bytes at a probe's bandwidth (`conv_bound`).",
+                       ['preset', 'step', 's/step (account median)', 'conv GFLOP here / in the account'],
+                       'conv alone + other families', ('conv_s', 'other_s'),
+                       [([b['preset'], b['step'], f"{b['median_s']:.3f}", f"{b['conv_gflop_here']:.1f} / {b['conv_gflop_account']:.1f}"],
+                         b['probes']) for b in res['bounds']])
