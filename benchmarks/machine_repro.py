@@ -20,15 +20,15 @@ from pathlib import Path
 
 import cv2, numpy as np, torch
 
-from depthpose_nb import ledger, training
+from depthpose_nb import ledger, study_arms, training
 from depthpose_nb.distributed import ProcessInfo
 from depthpose_nb.measure import this_command, command_markdown
 from depthpose_nb.study import cpu_name
 
 ROOT = Path(__file__).resolve().parents[1]
-RENDER = ("import sys; from depthpose_nb import synthetic, ledger; from depthpose_nb.datasets import benchmark_settings; "
+RENDER = ("import sys, dataclasses; from depthpose_nb import ledger, training; "      # the benchmark as a run prepares it
           "cfg = ledger.cell_config(ledger.read_plan(sys.argv[2]), dict(setting='main', row='baseline', seed=0), sys.argv[1]); "
-          "synthetic.render_benchmark(sys.argv[1], seed=0, progress=False, **benchmark_settings(cfg))")
+          "training.prepare_data(dataclasses.replace(cfg, data_path=sys.argv[1], progress=False))")
 
 
 def avx512_features() -> list:
@@ -60,9 +60,9 @@ def untrained_test(cfg) -> dict:
     return ledger.pick(training.evaluate(run.depth_net, run.pose_net, run.tests, cfg, torch.device('cpu'), cfg.eval_frames)['mean'])
 
 
-def gap(a: dict, b: dict) -> float:
-    "The largest |difference| over the curve metrics both points hold."
-    return max(abs(a[k] - b[k]) for k in ledger.CURVE_KEYS if isinstance(a.get(k), float) and isinstance(b.get(k), float))
+def gap(test: dict, rec: dict, step: int) -> float:
+    "The largest difference (`study_arms.curve_differences`) between a test's curve metrics and `rec`'s point at `step`."
+    return max((d for *_, d in study_arms.curve_differences(dict(curve=[dict(test, step=step)]), rec, [step])), default=0.)
 
 
 def main(argv=None):
@@ -85,8 +85,8 @@ def main(argv=None):
                files=compare_files(a.data, benches['numpy AVX-512 off']) if off else None, untrained={}, first_epoch=[])
     for name, root in benches.items():
         got = untrained_test(replace(cell('baseline'), data_path=str(root)))
-        out['untrained'][name] = dict(test=got, records_matched=sorted(r for r, rec in records.items() if gap(got, rec['curve'][0]) == 0),
-                                      largest_gap=max(gap(got, rec['curve'][0]) for rec in records.values()))
+        out['untrained'][name] = dict(test=got, records_matched=sorted(r for r, rec in records.items() if gap(got, rec, 0) == 0),
+                                      largest_gap=max(gap(got, rec, 0) for rec in records.values()))
     for row in a.rows:
         rec = records[row]
         root = next((benches[n] for n, u in out['untrained'].items() if row in u['records_matched']), a.data)
@@ -94,7 +94,7 @@ def main(argv=None):
         got, step = ledger.pick(res['history'][-1]['test']['mean']), res['history'][-1]['step']
         want = next(c for c in rec['curve'] if c['step'] == step)
         out['first_epoch'].append(dict(row=row, record_cpu=rec.get('cpu'), record_commit=rec['commit'], step=step,
-                                       benchmark=next(n for n, r in benches.items() if r == root), largest_gap=gap(got, want),
+                                       benchmark=next(n for n, r in benches.items() if r == root), largest_gap=gap(got, rec, step),
                                        abs_rel=got['abs_rel'], record_abs_rel=want['abs_rel']))
     shutil.rmtree(work, ignore_errors=True)
     a.out.parent.mkdir(parents=True, exist_ok=True)
